@@ -1,0 +1,12 @@
+format: jb-book
+root: book/01_introduction
+parts:
+  - caption: Chapters
+    chapters:
+      - file: book/02_rl_review
+      - file: book/03_imitation_learning
+      - file: book/04_lp_irl_finite
+      - file: book/05_lp_irl_large
+      - file: book/06_irl_trajectories
+      - file: book/07_errata
+      - file: book/08_references

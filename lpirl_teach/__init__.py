@@ -1,0 +1,37 @@
+"""lpirl_teach: the reference package of the lpirl-teach course.
+
+Imitation learning and inverse reinforcement learning by linear programming
+(Ng & Russell, "Algorithms for Inverse Reinforcement Learning", ICML 2000).
+
+Data flows one way through the modules:
+``mdp``/``envs`` (build MDPs) -> ``planning`` (values, policies) -> ``irl`` (recover rewards)
+-> ``plotting`` (matplotlib) -> ``widgets`` (ipywidgets); ``grading`` uses them all.
+"""
+
+from lpirl_teach.mdp import FiniteMDP, policy_transition_matrix
+from lpirl_teach.envs.gridworld import Action, GridWorld
+from lpirl_teach.planning import (
+    greedy_policy,
+    optimal_actions,
+    policy_evaluation,
+    policy_iteration,
+    q_values,
+    value_iteration,
+)
+from lpirl_teach.irl.finite import IRLResult, finite_lp_problem, lp_irl
+
+__all__ = [
+    "Action",
+    "FiniteMDP",
+    "GridWorld",
+    "IRLResult",
+    "finite_lp_problem",
+    "greedy_policy",
+    "lp_irl",
+    "optimal_actions",
+    "policy_evaluation",
+    "policy_iteration",
+    "policy_transition_matrix",
+    "q_values",
+    "value_iteration",
+]

@@ -1,0 +1,419 @@
+"""LP-IRL for finite state spaces (Ng & Russell 2000, section 3; the lecture's algorithm 1).
+
+Given the dynamics {P_a}, the discount gamma and an expert's deterministic policy pi, find a
+state reward R under which pi is optimal. Theorem 3 of the paper (eq. (irl-optimality) in
+``book/04_lp_irl_finite.md``): pi is optimal iff, for every action a,
+
+    (P_pi - P_a) (I - gamma P_pi)^{-1} R  >= 0       (element-wise, rows where a != pi(s)),
+
+where P_pi is the policy's own transition matrix (row s taken from P_{pi(s)}). Among the many
+such R (R = 0 is always one) the paper picks, by linear programming (eq. (lp-irl-finite)),
+
+    maximise    sum_s  min_{a != pi(s)} [(P_pi - P_a)(I - gamma P_pi)^{-1} R]_s  -  lambda ||R||_1
+    subject to  (P_pi - P_a)(I - gamma P_pi)^{-1} R >= 0   for every a, on the rows a != pi(s)
+                |R_s| <= R_max.
+
+The margins carry no factor gamma, as in the paper. The lecture's eq. (18) and (26) put a gamma
+in front of the margins; dividing that objective by gamma shows that the lecture's problem with
+penalty lambda_lecture is the paper's with lambda = lambda_lecture / gamma (same maximiser).
+
+Two formulations reach the same optimum:
+
+* ``"dense"`` -- the textbook one, built with cvxpy from the dense inverse so that it reads like
+  the equations (:func:`finite_lp_problem` returns it for inspection). It costs O(S^3) time and
+  O(A S^2) memory.
+* ``"sparse"`` -- never forms the inverse: the values V are LP variables tied to R by the
+  Bellman equations (I - gamma P_pi) V = R, so every constraint row is as sparse as P. Solved
+  by Clarabel's interior-point method (QDLDL factorisation), named explicitly: measured on the
+  100 x 100 grid it is ten times faster than HiGHS's IPM on the same LP.
+
+``method="auto"`` picks dense up to :data:`DENSE_MAX_STATES` states and sparse above; the
+measured cross-over is at zero states (see the constant).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.sparse as sp
+from numpy.typing import ArrayLike, NDArray
+
+from lpirl_teach.mdp import (
+    FiniteMDP,
+    as_mdp,
+    check_nonnegative,
+    validate_reward,
+)
+from lpirl_teach.planning import policy_evaluation
+
+__all__ = [
+    "DENSE_MAX_STATES",
+    "IRLResult",
+    "LPSolveError",
+    "finite_lp_problem",
+    "irl_margins",
+    "lp_irl",
+    "margin_matrices",
+    "objective_value",
+]
+
+#: Up to this many states ``method="auto"`` uses the dense (textbook) formulation. Measured in
+#: benchmarks/bench_lp_irl_finite.py: the sparse path is faster at every size, from 0.4 s vs
+#: 6 ms on the 5 x 5 grid (cvxpy's modelling overhead) to 28 s vs 0.2 s on 30 x 30, so "auto"
+#: always takes it; the dense path stays for reading the LP beside its equations.
+DENSE_MAX_STATES = 0
+
+METHODS = ("auto", "dense", "sparse")
+
+
+class LPSolveError(RuntimeError):
+    """The LP solver did not return an optimal solution."""
+
+
+@dataclass(frozen=True)
+class IRLResult:
+    """The answer of :func:`lp_irl`.
+
+    Attributes
+    ----------
+    reward : ndarray, shape (S,)
+        The recovered reward R.
+    objective : float
+        sum_s min_{a != pi(s)} margin(a, s) - l1_penalty * ||R||_1, evaluated at ``reward``.
+    margins : ndarray, shape (A, S)
+        margin(a, s) = [(P_pi - P_a) V^pi]_s with V^pi = (I - gamma P_pi)^{-1} R: how much better
+        the expert's action is than ``a`` in ``s``, one step ahead. Zero where a = pi(s).
+    min_margins : ndarray, shape (S,)
+        min over a != pi(s) of ``margins[:, s]``; 0 wherever the expert's action is tied.
+    status : str
+        The solver's status message.
+    method : str
+        "dense" or "sparse".
+    l1_penalty, r_max : float
+        The parameters used.
+    solve_time : float
+        Seconds spent building and solving the LP.
+    """
+
+    reward: NDArray[np.float64]
+    objective: float
+    margins: NDArray[np.float64]
+    min_margins: NDArray[np.float64]
+    status: str
+    method: str
+    l1_penalty: float
+    r_max: float
+    solve_time: float
+
+    @property
+    def expert_is_optimal(self) -> bool:
+        """Whether pi is optimal under ``reward`` (every margin >= 0, to 1e-7)."""
+        return bool(np.all(self.margins >= -1e-7))
+
+
+def _prepare(P, policy, gamma, l1_penalty, r_max) -> tuple[FiniteMDP, NDArray[np.int_], float, float]:
+    mdp = as_mdp(P, gamma)
+    if mdp.n_actions < 2:
+        raise ValueError(
+            "P must have at least two actions: with one action every policy is optimal and "
+            "LP-IRL has nothing to compare"
+        )
+    policy = mdp.check_policy(policy)
+    l1_penalty = check_nonnegative("l1_penalty", l1_penalty)
+    r_max = check_nonnegative("r_max", r_max)
+    return mdp, policy, l1_penalty, r_max
+
+
+def _other_action_mask(policy: NDArray[np.int_], n_actions: int) -> NDArray[np.bool_]:
+    """mask[a, s] is True when a != pi(s): the rows that carry a constraint."""
+    return np.arange(n_actions)[:, None] != policy[None, :]
+
+
+def margin_matrices(P, policy: ArrayLike, gamma: float | None = None) -> NDArray[np.float64]:
+    """G[a] = (P_pi - P_a)(I - gamma P_pi)^{-1}, with its rows where a = pi(s) set to zero.
+
+    ``G[a] @ R`` is the vector of margins of the expert's action over ``a`` under reward R
+    (eq. (irl-optimality) of ``book/04_lp_irl_finite.md``). Dense: for teaching and small S.
+
+    Parameters
+    ----------
+    P : ndarray, shape (A, S, S), or FiniteMDP
+    policy : array_like of int, shape (S,)
+    gamma : float, optional when P is a FiniteMDP
+
+    Returns
+    -------
+    G : ndarray, shape (A, S, S)
+
+    Examples
+    --------
+    >>> P = np.array([np.eye(2), [[0.0, 1.0], [1.0, 0.0]]])   # stay / switch
+    >>> G = margin_matrices(P, [0, 0], 0.5)
+    >>> G[0]                       # a = pi(s) everywhere: no constraint
+    array([[0., 0.],
+           [0., 0.]])
+    >>> G[1]                       # staying beats switching iff R(0) >= R(1) and R(1) >= R(0)
+    array([[ 2., -2.],
+           [-2.,  2.]])
+    """
+    mdp = as_mdp(P, gamma)
+    policy = mdp.check_policy(policy)
+    P_dense = mdp.dense_P()
+    S = mdp.n_states
+    P_pi = P_dense[policy, np.arange(S), :]
+    inverse = np.linalg.inv(np.eye(S) - mdp.gamma * P_pi)
+    G = (P_pi[None, :, :] - P_dense) @ inverse
+    G[~_other_action_mask(policy, mdp.n_actions)] = 0.0
+    return G
+
+
+def irl_margins(P, policy: ArrayLike, reward: ArrayLike, gamma: float | None = None) -> NDArray[np.float64]:
+    """margin(a, s) = [(P_pi - P_a) V^pi]_s under ``reward``; zero where a = pi(s).
+
+    Computed with a linear solve (sparse where P is sparse), never with the inverse.
+
+    Returns
+    -------
+    margins : ndarray, shape (A, S)
+
+    Examples
+    --------
+    >>> P = np.array([np.eye(2), [[0.0, 1.0], [1.0, 0.0]]])
+    >>> irl_margins(P, [0, 1], [0.0, 1.0], 0.5)   # stay in 0, switch in 1: bad at both
+    array([[ 0., -1.],
+           [-1.,  0.]])
+    """
+    mdp = as_mdp(P, gamma)
+    policy = mdp.check_policy(policy)
+    R = validate_reward(reward, mdp.n_states, "reward")
+    V = policy_evaluation(mdp, policy, R)
+    next_value_pi = mdp.policy_transitions(policy) @ V
+    margins = np.stack([next_value_pi - mdp.P[a] @ V for a in range(mdp.n_actions)])
+    margins[~_other_action_mask(policy, mdp.n_actions)] = 0.0
+    return margins
+
+
+def objective_value(
+    margins: NDArray[np.float64],
+    policy: ArrayLike,
+    reward: ArrayLike,
+    l1_penalty: float,
+) -> float:
+    """sum_s min_{a != pi(s)} margins[a, s] - l1_penalty * ||reward||_1 (the LP's objective).
+
+    >>> objective_value(np.array([[0.0, 2.0], [1.0, 0.0]]), [0, 1], [0.5, -0.5], 1.0)
+    2.0
+    """
+    policy = np.asarray(policy)
+    masked = np.where(_other_action_mask(policy, margins.shape[0]), margins, np.inf)
+    return float(masked.min(axis=0).sum() - l1_penalty * np.abs(np.asarray(reward)).sum())
+
+
+def finite_lp_problem(
+    P,
+    policy: ArrayLike,
+    gamma: float | None = None,
+    *,
+    l1_penalty: float = 0.0,
+    r_max: float = 1.0,
+):
+    """The textbook LP of eq. (lp-irl-finite) as a :class:`cvxpy.Problem`, for reading.
+
+    Variables (in ``problem.var_dict``): ``"R"`` of shape (S,), the reward, and ``"t"`` of
+    shape (S,), the smallest margin at each state. The min in the objective is written the
+    standard LP way: maximise sum(t) with t_s <= margin(a, s) for every a != pi(s).
+
+    Examples
+    --------
+    >>> P = np.array([np.eye(2), [[0.0, 1.0], [1.0, 0.0]]])
+    >>> problem = finite_lp_problem(P, [1, 0], 0.5, l1_penalty=0.0, r_max=1.0)
+    >>> sorted(problem.var_dict)
+    ['R', 't']
+    >>> round(float(problem.solve(solver="HIGHS")), 6)
+    4.0
+    >>> np.round(problem.var_dict["R"].value, 6) + 0.0   # switch to 1, then stay: R(1) high
+    array([-1.,  1.])
+    """
+    import cvxpy as cp
+
+    mdp, policy, l1_penalty, r_max = _prepare(P, policy, gamma, l1_penalty, r_max)
+    S = mdp.n_states
+    G = margin_matrices(mdp, policy)
+    constrained = _other_action_mask(policy, mdp.n_actions)
+
+    R = cp.Variable(S, name="R")
+    t = cp.Variable(S, name="t")
+    constraints = [cp.abs(R) <= r_max]
+    for a in range(mdp.n_actions):
+        rows = np.flatnonzero(constrained[a])
+        if rows.size == 0:
+            continue
+        margin_a = G[a][rows] @ R
+        constraints += [margin_a >= 0, t[rows] <= margin_a]
+    objective = cp.Maximize(cp.sum(t) - l1_penalty * cp.norm1(R))
+    return cp.Problem(objective, constraints)
+
+
+def _solve_dense(mdp, policy, l1_penalty, r_max) -> tuple[NDArray[np.float64], str]:
+    import cvxpy as cp
+
+    problem = finite_lp_problem(mdp, policy, l1_penalty=l1_penalty, r_max=r_max)
+    try:
+        # Named solver: cvxpy's default (Clarabel) returns 11.99999999 for 12.
+        problem.solve(solver=cp.HIGHS)
+    except cp.error.SolverError as exc:
+        raise LPSolveError(f"HiGHS failed on the dense finite LP-IRL problem: {exc}") from exc
+    if problem.status != cp.OPTIMAL:
+        raise LPSolveError(f"the dense finite LP-IRL problem ended with status {problem.status!r}")
+    return np.asarray(problem.var_dict["R"].value, dtype=np.float64), str(problem.status)
+
+
+def _solve_sparse(mdp, policy, l1_penalty, r_max) -> tuple[NDArray[np.float64], str]:
+    """The LP without the inverse. Variables x = [V, t, R+, R-], each of length S.
+
+    minimise   -sum(t) + l1_penalty * sum(R+ + R-)
+    subject to (I - gamma P_pi) V - R+ + R- = 0          (the Bellman equations of pi)
+               t_s - [(P_pi - P_a) V]_s <= 0              (a != pi(s))
+               t >= 0,  0 <= R+, R- <= r_max,  V free.
+
+    t >= 0 together with t_s <= margin(a, s) is exactly "every margin >= 0", so the paper's
+    constraint rows need not be written twice. R = R+ - R- lies in [-r_max, r_max]; with
+    l1_penalty > 0 at most one of the two parts is non-zero at the optimum, so the penalty
+    term equals lambda ||R||_1 (with l1_penalty = 0 the split does not matter).
+
+    Solved by Clarabel's interior-point method with its QDLDL factorisation: on the 100 x 100
+    grid world it takes about 6 s, where HiGHS's IPM takes about 60 s and its simplex over
+    five minutes, and Clarabel's default (faer) factorisation 35 s
+    (benchmarks/bench_lp_irl_finite.py).
+    """
+    import clarabel
+
+    S, A = mdp.n_states, mdp.n_actions
+    P_pi = sp.csr_matrix(mdp.policy_transitions(policy))
+    I = sp.identity(S, format="csr")
+    empty = sp.csr_matrix((S, S))
+    bellman = sp.hstack([I - mdp.gamma * P_pi, empty, -I, I], format="csr")
+
+    constrained = _other_action_mask(policy, A)
+    margin_rows = []
+    for a in range(A):
+        rows = np.flatnonzero(constrained[a])
+        if rows.size == 0:
+            continue
+        P_a = mdp.P[a] if sp.issparse(mdp.P[a]) else sp.csr_matrix(mdp.P[a])
+        D = (P_pi - P_a)[rows]
+        k = rows.size
+        pick_t = sp.csr_matrix((np.ones(k), (np.arange(k), rows)), shape=(k, S))
+        margin_rows.append(
+            sp.hstack([-D, pick_t, sp.csr_matrix((k, S)), sp.csr_matrix((k, S))], format="csr")
+        )
+    eye = sp.identity(4 * S, format="csr")
+    # Clarabel's form: A x + s = b with s in the cones: zero cone for the Bellman rows,
+    # non-negative cone for every inequality (the variable bounds become rows too).
+    A_mat = sp.vstack([bellman, *margin_rows, -eye[S:], eye[2 * S :]], format="csc")
+    n_ineq = A_mat.shape[0] - S
+    b = np.concatenate([np.zeros(S + n_ineq - 2 * S), np.full(2 * S, r_max)])
+    q = np.concatenate([np.zeros(S), -np.ones(S), np.full(2 * S, l1_penalty)])
+    cones = [clarabel.ZeroConeT(S), clarabel.NonnegativeConeT(n_ineq)]
+
+    settings = clarabel.DefaultSettings()
+    settings.verbose = False
+    settings.direct_solve_method = "qdldl"
+    settings.tol_gap_abs = 1e-10
+    settings.tol_gap_rel = 1e-10
+    settings.tol_feas = 1e-10
+    solution = clarabel.DefaultSolver(sp.csc_matrix((4 * S, 4 * S)), q, A_mat, b, cones, settings).solve()
+    status = str(solution.status)
+    if status not in ("Solved", "AlmostSolved"):
+        raise LPSolveError(f"Clarabel failed on the sparse finite LP-IRL problem: status {status}")
+    x = np.asarray(solution.x)
+    return x[2 * S : 3 * S] - x[3 * S :], status
+
+
+def lp_irl(
+    P,
+    policy: ArrayLike,
+    gamma: float | None = None,
+    *,
+    l1_penalty: float = 0.0,
+    r_max: float = 1.0,
+    method: str = "auto",
+) -> IRLResult:
+    """Recover a reward under which ``policy`` is optimal: finite LP-IRL, eq. (lp-irl-finite).
+
+    Ng & Russell (2000), section 3. Maximises the sum over states of the margin of the
+    expert's action over the best other action, minus ``l1_penalty * ||R||_1``, subject to the
+    expert being optimal and |R_s| <= r_max. No factor gamma multiplies the margins (the
+    paper's convention); the lecture's eq. (26) with penalty lambda' is this problem with
+    ``l1_penalty = lambda' / gamma``.
+
+    Degenerate cases: R = 0 is always feasible, so ``objective >= 0``; where the expert's
+    action is tied with another the best margin is 0 there; a large enough ``l1_penalty``
+    makes R = 0 the optimum.
+
+    Parameters
+    ----------
+    P : ndarray, shape (A, S, S), tuple of sparse matrices, or FiniteMDP
+        ``P[a]`` is P_a. With a FiniteMDP, ``gamma`` is taken from it.
+    policy : array_like of int, shape (S,)
+        The expert's action in each state (it may differ from state to state).
+    gamma : float, optional
+        The discount, in [0, 1). Required unless ``P`` is a FiniteMDP.
+    l1_penalty : float
+        lambda >= 0, the weight of ||R||_1.
+    r_max : float
+        The bound R_max >= 0 on |R_s|.
+    method : {"auto", "dense", "sparse"}
+        The formulation; see the module docstring. Both give the same optimum.
+
+    Returns
+    -------
+    IRLResult
+
+    Raises
+    ------
+    ValueError, TypeError
+        For malformed inputs (named in the message).
+    LPSolveError
+        If HiGHS does not return an optimal solution.
+
+    Examples
+    --------
+    A two-state MDP where action 1 switches state and action 0 stays. An expert that switches
+    out of state 0 and stays in state 1 must like state 1:
+
+    >>> P = np.array([np.eye(2), [[0.0, 1.0], [1.0, 0.0]]])
+    >>> result = lp_irl(P, [1, 0], 0.5)
+    >>> np.round(result.reward, 6) + 0.0
+    array([-1.,  1.])
+    >>> round(result.objective, 6), result.expert_is_optimal
+    (4.0, True)
+    >>> np.round(lp_irl(P, [1, 0], 0.5, l1_penalty=10.0).reward, 6) + 0.0   # penalty wins
+    array([0., 0.])
+    """
+    if method not in METHODS:
+        raise ValueError(f"method must be one of {METHODS}, got {method!r}")
+    mdp, policy, l1_penalty, r_max = _prepare(P, policy, gamma, l1_penalty, r_max)
+    if method == "auto":
+        method = "dense" if mdp.n_states <= DENSE_MAX_STATES else "sparse"
+    start = time.perf_counter()
+    solve = _solve_dense if method == "dense" else _solve_sparse
+    reward, status = solve(mdp, policy, l1_penalty, r_max)
+    elapsed = time.perf_counter() - start
+    # The solver works to ~1e-9; never let that push R outside the box it was asked for.
+    reward = np.clip(reward, -r_max, r_max)
+    margins = irl_margins(mdp, policy, reward)
+    masked = np.where(_other_action_mask(policy, mdp.n_actions), margins, np.inf)
+    return IRLResult(
+        reward=reward,
+        objective=objective_value(margins, policy, reward, l1_penalty),
+        margins=margins,
+        min_margins=masked.min(axis=0),
+        status=status,
+        method=method,
+        l1_penalty=l1_penalty,
+        r_max=r_max,
+        solve_time=elapsed,
+    )
