@@ -1,0 +1,138 @@
+"""Sampling trajectories, and Monte Carlo estimates of values and feature expectations.
+
+A trajectory follows the corrected form of the lecture's definition (see the errata chapter):
+s_0 ~ D, a_t = pi(s_t), and s_{t+1} ~ P(. | s_t, a_t) -- the next state comes from the
+dynamics, not from the policy.
+
+Discounting uses the MDP's own gamma: the discounted feature sum of a trajectory is
+sum_t gamma^t phi(s_t) (the lecture's eq. (31)-(33) drop the power t).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from lpirl_teach.mdp import FiniteMDP
+
+__all__ = ["Trajectories", "discounted_sums", "sample_trajectories"]
+
+
+@dataclass(frozen=True)
+class Trajectories:
+    """A batch of equal-length trajectories of a finite MDP.
+
+    Attributes
+    ----------
+    states : ndarray of int, shape (m, H + 1)
+        ``states[i, t]`` is s_t of trajectory i (s_0 ... s_H).
+    actions : ndarray of int, shape (m, H)
+        ``actions[i, t]`` is a_t, taken in ``states[i, t]``.
+    """
+
+    states: NDArray[np.int_]
+    actions: NDArray[np.int_]
+
+    @property
+    def n_trajectories(self) -> int:
+        return self.states.shape[0]
+
+    @property
+    def horizon(self) -> int:
+        return self.actions.shape[1]
+
+    def state_action_pairs(self) -> tuple[NDArray[np.int_], NDArray[np.int_]]:
+        """All visited (s_t, a_t) pairs, flattened: two arrays of shape (m * H,)."""
+        return self.states[:, :-1].ravel(), self.actions.ravel()
+
+
+def _sample_rows(probabilities: NDArray[np.float64], rng: np.random.Generator) -> NDArray[np.int_]:
+    """One sample from each row of a (m, S) array of distributions (inverse CDF)."""
+    cdf = np.cumsum(probabilities, axis=1)
+    u = rng.random((probabilities.shape[0], 1)) * cdf[:, -1:]
+    return np.minimum((cdf < u).sum(axis=1), probabilities.shape[1] - 1)
+
+
+def sample_trajectories(
+    mdp: FiniteMDP,
+    policy: ArrayLike,
+    n_trajectories: int,
+    horizon: int,
+    *,
+    seed: int | np.random.Generator | None = None,
+    start: int | ArrayLike | None = None,
+) -> Trajectories:
+    """Roll out a deterministic policy ``n_trajectories`` times for ``horizon`` steps.
+
+    Parameters
+    ----------
+    mdp : FiniteMDP
+    policy : array_like of int, shape (S,)
+        The action taken in each state.
+    n_trajectories, horizon : int
+        m >= 1 trajectories of H >= 0 steps each.
+    seed : int or numpy Generator, optional
+        For reproducible samples.
+    start : int or array_like of shape (S,), optional
+        A fixed start state, or a start distribution; ``mdp.initial`` by default.
+
+    Returns
+    -------
+    Trajectories
+
+    Examples
+    --------
+    >>> mdp = FiniteMDP([[[0.0, 1.0], [1.0, 0.0]]], gamma=0.9)   # one action: flip
+    >>> sample_trajectories(mdp, [0, 0], 2, 3, start=0).states
+    array([[0, 1, 0, 1],
+           [0, 1, 0, 1]])
+    """
+    policy = mdp.check_policy(policy)
+    for name, value, low in (("n_trajectories", n_trajectories, 1), ("horizon", horizon, 0)):
+        if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < low:
+            raise ValueError(f"{name} must be an integer >= {low}, got {value!r}")
+    rng = np.random.default_rng(seed)
+    S = mdp.n_states
+    if start is None:
+        initial = mdp.initial
+    elif np.ndim(start) == 0:
+        if not 0 <= int(start) < S:
+            raise ValueError(f"start must be a state in 0..{S - 1}, got {start!r}")
+        initial = np.zeros(S)
+        initial[int(start)] = 1.0
+    else:
+        initial = FiniteMDP(mdp.P, gamma=mdp.gamma, initial=start).initial
+    states = np.empty((n_trajectories, horizon + 1), dtype=np.int_)
+    actions = np.empty((n_trajectories, horizon), dtype=np.int_)
+    states[:, 0] = rng.choice(S, size=n_trajectories, p=initial)
+    for t in range(horizon):
+        a = policy[states[:, t]]
+        actions[:, t] = a
+        rows = np.empty((n_trajectories, S))
+        for action in np.unique(a):
+            pick = a == action
+            P_a = mdp.P[action]
+            block = P_a[states[pick, t]]
+            rows[pick] = block.toarray() if hasattr(block, "toarray") else block
+        states[:, t + 1] = _sample_rows(rows, rng)
+    return Trajectories(states=states, actions=actions)
+
+
+def discounted_sums(values: ArrayLike, gamma: float) -> NDArray[np.float64]:
+    """sum_t gamma^t x_t along axis 1 of ``values`` of shape (m, T) or (m, T, d).
+
+    With per-state rewards this is the discounted return of each trajectory; with per-state
+    features phi(s_t) of shape (m, T, d) it is each trajectory's discounted feature sum, whose
+    average over trajectories estimates mu^pi (the Monte Carlo estimate of section 5 of the
+    paper, with the same gamma as the MDP).
+
+    >>> discounted_sums([[1.0, 1.0, 1.0]], 0.5)
+    array([1.75])
+    """
+    x = np.asarray(values, dtype=np.float64)
+    if x.ndim < 2:
+        raise ValueError(f"values must have shape (m, T) or (m, T, d), got shape {x.shape}")
+    weights = gamma ** np.arange(x.shape[1])
+    return np.einsum("t,mt...->m...", weights, x)
