@@ -29,6 +29,7 @@ __all__ = [
     "check_gamma",
     "check_nonnegative",
     "policy_transition_matrix",
+    "random_mdp",
     "validate_policy",
     "validate_reward",
 ]
@@ -338,3 +339,47 @@ def policy_transition_matrix(P: Transitions, policy: NDArray[np.int_]):
         return sp.csr_matrix(out, shape=(n_states, n_states))
     P = np.asarray(P)
     return P[policy, np.arange(P.shape[1]), :]
+
+
+def random_mdp(
+    n_states: int,
+    n_actions: int,
+    *,
+    gamma: float = 0.9,
+    seed: int | np.random.Generator | None = None,
+    density: float = 1.0,
+) -> FiniteMDP:
+    """A random finite MDP with a random state reward, for tests and hidden grading cases.
+
+    Each row of each P_a is a Dirichlet(1, ..., 1) draw restricted to a random subset of
+    about ``density * S`` next states (at least one), so sparse-looking dynamics are possible.
+
+    Parameters
+    ----------
+    n_states, n_actions : int
+        S >= 1 and A >= 1.
+    gamma : float
+        The discount.
+    seed : int or numpy Generator, optional
+    density : float in (0, 1]
+        The fraction of next states each row may reach.
+
+    Examples
+    --------
+    >>> mdp = random_mdp(4, 3, seed=0)
+    >>> mdp.P.shape, bool(np.allclose(mdp.P.sum(axis=2), 1.0))
+    ((3, 4, 4), True)
+    """
+    for name, value in (("n_states", n_states), ("n_actions", n_actions)):
+        if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
+            raise ValueError(f"{name} must be an integer >= 1, got {value!r}")
+    if not 0.0 < float(density) <= 1.0:
+        raise ValueError(f"density must be in (0, 1], got {density!r}")
+    rng = np.random.default_rng(seed)
+    P = rng.dirichlet(np.ones(n_states), size=(n_actions, n_states))
+    if density < 1.0:
+        keep = rng.random(P.shape) < density
+        keep[..., 0][~keep.any(axis=2)] = True
+        P = np.where(keep, P, 0.0)
+        P /= P.sum(axis=2, keepdims=True)
+    return FiniteMDP(P, R=rng.uniform(-1.0, 1.0, n_states), gamma=gamma)
