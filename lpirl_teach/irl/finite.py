@@ -54,6 +54,7 @@ __all__ = [
     "LPSolveError",
     "finite_lp_problem",
     "irl_margins",
+    "lambda_sweep",
     "lp_irl",
     "margin_matrices",
     "objective_value",
@@ -417,3 +418,52 @@ def lp_irl(
         r_max=r_max,
         solve_time=elapsed,
     )
+
+
+def lambda_sweep(
+    P,
+    policy: ArrayLike,
+    gamma: float | None,
+    lambdas: ArrayLike,
+    *,
+    r_max: float = 1.0,
+    method: str = "auto",
+) -> NDArray[np.float64]:
+    """The reward recovered by :func:`lp_irl` at each L1 penalty of ``lambdas``.
+
+    One LP of eq. (lp-irl-finite) (``book/04_lp_irl_finite.md``; Ng & Russell 2000, section 3)
+    per lambda, for plotting how the penalty trades the margins against ||R||_1
+    (:func:`lpirl_teach.plotting.grid.plot_lambda_sweep`).
+
+    Parameters
+    ----------
+    P : ndarray, shape (A, S, S), tuple of sparse matrices, or FiniteMDP
+    policy : array_like of int, shape (S,)
+    gamma : float or None
+        The discount; None when ``P`` is a FiniteMDP.
+    lambdas : array_like, shape (L,)
+        Non-negative penalties.
+    r_max : float
+        The bound on |R_s|.
+    method : {"auto", "dense", "sparse"}
+        Passed to :func:`lp_irl`.
+
+    Returns
+    -------
+    rewards : ndarray, shape (L, S)
+        ``rewards[i]`` is the reward recovered with ``l1_penalty = lambdas[i]``.
+
+    Examples
+    --------
+    >>> P = np.array([np.eye(2), [[0.0, 1.0], [1.0, 0.0]]])
+    >>> np.round(lambda_sweep(P, [1, 0], 0.5, [0.0, 10.0]), 6) + 0.0
+    array([[-1.,  1.],
+           [ 0.,  0.]])
+    """
+    lam = np.asarray(lambdas, dtype=np.float64)
+    if lam.ndim != 1 or lam.size == 0:
+        raise ValueError(f"lambdas must be a non-empty 1-D array of penalties, got shape {lam.shape}")
+    for value in lam:
+        check_nonnegative("lambdas", value)
+    mdp = as_mdp(P, gamma)
+    return np.stack([lp_irl(mdp, policy, l1_penalty=float(v), r_max=r_max, method=method).reward for v in lam])

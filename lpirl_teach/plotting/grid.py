@@ -1,0 +1,480 @@
+"""Figures of the grid world: values, rewards, policies, and sweeps over the L1 penalty.
+
+Every function is pure matplotlib: it takes ``ax=None`` (a new figure is made) or an Axes to
+draw on, and returns the Axes it drew on. Nothing here solves an LP or plans: pass in what
+:mod:`lpirl_teach.planning` and :mod:`lpirl_teach.irl.finite` computed (for a sweep over the
+penalty lambda, :func:`lpirl_teach.irl.finite.lambda_sweep`).
+
+Cells are drawn where :meth:`~lpirl_teach.envs.gridworld.GridWorld.coords` puts them: column on
+the x axis, row on the y axis with row 0 at the top, so that the goal of the default world
+(row 0, last column) is in the upper-right corner, as in Ng & Russell (2000), Figure 1.
+Arrow directions come from :attr:`~lpirl_teach.envs.gridworld.Action.delta`, the one place the
+action order lives.
+"""
+
+from __future__ import annotations
+
+import matplotlib.animation as animation
+import matplotlib.pyplot as plt
+import numpy as np
+from matplotlib.axes import Axes
+from matplotlib.colors import Normalize
+from matplotlib.patches import Rectangle
+from numpy.typing import ArrayLike, NDArray
+
+from lpirl_teach.envs.gridworld import Action, GridWorld
+from lpirl_teach.mdp import validate_policy, validate_reward
+
+__all__ = [
+    "NONZERO_TOL",
+    "collapse_index",
+    "lambda_sweep_animation",
+    "plot_lambda_sweep",
+    "plot_policy",
+    "plot_reward",
+    "plot_values",
+]
+
+#: A recovered reward entry counts as non-zero above this (the LP solvers work to ~1e-9).
+NONZERO_TOL = 1e-6
+
+# Half the length of a policy arrow, in cells: long enough to read, short enough that the
+# arrows of tied actions in one cell do not touch those of the neighbours.
+_ARROW = 0.38
+
+
+def _check_world(world: object) -> GridWorld:
+    if not isinstance(world, GridWorld):
+        raise TypeError(f"world must be a GridWorld, got {type(world).__name__}")
+    return world
+
+
+def _new_axes(ax: Axes | None, *, projection: str | None = None) -> Axes:
+    if ax is not None:
+        return ax
+    fig = plt.figure(figsize=(4.6, 4.0) if projection is None else (5.2, 4.4))
+    return fig.add_subplot(projection=projection)
+
+
+def _frame_grid(world: GridWorld, ax: Axes) -> None:
+    """Cell-centred axes: x = column, y = row, row 0 at the top, thin lines between cells."""
+    n = world.n
+    ax.set_xlim(-0.5, n - 0.5)
+    ax.set_ylim(n - 0.5, -0.5)
+    ax.set_aspect("equal")
+    ticks = np.arange(n) if n <= 12 else np.linspace(0, n - 1, 6).round().astype(int)
+    ax.set_xticks(ticks)
+    ax.set_yticks(ticks)
+    ax.set_xlabel("column")
+    ax.set_ylabel("row")
+    if n <= 30:
+        ax.set_xticks(np.arange(-0.5, n, 1.0), minor=True)
+        ax.set_yticks(np.arange(-0.5, n, 1.0), minor=True)
+        ax.grid(which="minor", color="0.75", linewidth=0.6)
+        ax.tick_params(which="minor", length=0)
+
+
+def _draw_walls(world: GridWorld, ax: Axes) -> None:
+    for r, c in world.walls:
+        ax.add_patch(Rectangle((c - 0.5, r - 0.5), 1, 1, facecolor="0.2", edgecolor="0.2", zorder=3, gid="wall"))
+
+
+def _mark_goal(world: GridWorld, ax: Axes, *, filled: bool) -> None:
+    r, c = world.goal
+    if filled:
+        ax.add_patch(Rectangle((c - 0.5, r - 0.5), 1, 1, facecolor="#fde68a", edgecolor="none", zorder=0.5, gid="goal"))
+    ax.text(c, r, "G", ha="center", va="center", fontsize=11, fontweight="bold", color="#92400e", zorder=4)
+
+
+def plot_values(
+    world: GridWorld,
+    values: ArrayLike,
+    ax: Axes | None = None,
+    *,
+    title: str | None = None,
+    cmap: str = "viridis",
+    colorbar: bool = True,
+    annotate: bool = True,
+) -> Axes:
+    """A per-state array (a value function V, a reward R, ...) as a heat map on the grid.
+
+    Parameters
+    ----------
+    world : GridWorld
+        Gives the cell of each state.
+    values : array_like, shape (S,)
+        One number per state, e.g. V^pi of eq. (policy-evaluation) in ``book/02_rl_review.md``.
+    ax : Axes, optional
+        Where to draw; a new figure when omitted.
+    title : str, optional
+        Defaults to "State values".
+    cmap : str
+        A matplotlib colour map.
+    colorbar : bool
+        Add a colour bar beside the grid.
+    annotate : bool
+        Write each value (2 decimals) in its cell; skipped above 12 x 12, where it is unreadable.
+
+    Returns
+    -------
+    Axes
+
+    Examples
+    --------
+    >>> world = GridWorld(n=3)
+    >>> ax = plot_values(world, world.reward, title="True reward")
+    >>> image = ax.images[0].get_array()
+    >>> tuple(int(i) for i in np.unravel_index(np.argmax(image), image.shape)) == world.goal
+    True
+    >>> plt.close(ax.figure)
+    """
+    world = _check_world(world)
+    v = validate_reward(values, world.n_states, "values")
+    ax = _new_axes(ax)
+    image = ax.imshow(world.grid(v), cmap=cmap, origin="upper", interpolation="nearest",
+                      extent=(-0.5, world.n - 0.5, world.n - 0.5, -0.5))
+    _frame_grid(world, ax)
+    _draw_walls(world, ax)
+    if annotate and world.n <= 12:
+        norm = image.norm
+        for s in range(world.n_states):
+            r, c = world.coords(s)
+            if (r, c) in world.walls:
+                continue
+            # white text on the dark end of the colour map, black on the light end
+            dark = norm(v[s]) < 0.55 if cmap in ("viridis", "magma", "inferno", "plasma", "cividis") else False
+            ax.text(c, r + 0.28, f"{v[s]:.2f}", ha="center", va="center", fontsize=7,
+                    color="white" if dark else "black", zorder=4)
+    r, c = world.goal
+    ax.text(c, r - 0.28, "G", ha="center", va="center", fontsize=8, fontweight="bold", color="#f97316", zorder=4)
+    if colorbar:
+        ax.figure.colorbar(image, ax=ax, fraction=0.046, pad=0.04, label="value")
+    ax.set_title("State values" if title is None else title)
+    return ax
+
+
+def plot_policy(
+    world: GridWorld,
+    policy: ArrayLike,
+    ax: Axes | None = None,
+    *,
+    optimal_mask: ArrayLike | None = None,
+    title: str | None = None,
+) -> Axes:
+    """A deterministic policy as one arrow per cell; optionally every tied optimal action too.
+
+    The goal (where an absorbing goal makes every action tie) is marked "G" and gets no arrow;
+    walls are dark cells. With ``optimal_mask`` (from
+    :func:`lpirl_teach.planning.optimal_actions`), the other optimal actions of a cell are drawn
+    as thin grey arrows beside the policy's own, and a cell where the policy's action is not
+    optimal gets a red frame and a red arrow.
+
+    Parameters
+    ----------
+    world : GridWorld
+    policy : array_like of int, shape (S,)
+        The action (an :class:`~lpirl_teach.envs.gridworld.Action`) in each state.
+    ax : Axes, optional
+        Where to draw; a new figure when omitted.
+    optimal_mask : array_like of bool, shape (S, A), optional
+        ``optimal_mask[s, a]`` is True when action ``a`` is optimal in ``s``.
+    title : str, optional
+        Defaults to "Policy".
+
+    Returns
+    -------
+    Axes
+        ``ax.collections`` holds the arrows as :class:`~matplotlib.quiver.Quiver` objects: gid
+        "policy" (the policy's action where it is optimal, or everywhere without a mask),
+        "suboptimal" (the policy's action where it is not optimal) and "tied" (the other optimal
+        actions). "policy" and "suboptimal" together have one arrow per cell other than the
+        goal and the walls.
+
+    Examples
+    --------
+    >>> world = GridWorld(n=3)
+    >>> ax = plot_policy(world, np.full(world.n_states, int(Action.RIGHT)))
+    >>> [q.N for q in ax.collections if q.get_gid() == "policy"]   # 9 cells minus the goal
+    [8]
+    >>> plt.close(ax.figure)
+    """
+    world = _check_world(world)
+    pi = validate_policy(policy, world.n_states, len(Action))
+    mask = None
+    if optimal_mask is not None:
+        mask = np.asarray(optimal_mask)
+        if mask.shape != (world.n_states, len(Action)):
+            raise ValueError(
+                f"optimal_mask must have shape ({world.n_states}, {len(Action)}) (states x actions), "
+                f"got shape {mask.shape}"
+            )
+        mask = mask.astype(bool)
+    ax = _new_axes(ax)
+    _frame_grid(world, ax)
+    _draw_walls(world, ax)
+    _mark_goal(world, ax, filled=True)
+
+    drawn = [s for s in range(world.n_states) if s != world.goal_state and world.coords(s) not in world.walls]
+    deltas = np.array([Action(a).delta for a in Action], dtype=float)  # (A, 2) as (drow, dcol)
+
+    def arrows(cells, actions, **style):
+        if not cells:
+            return None
+        rc = np.array([world.coords(s) for s in cells], dtype=float)
+        d = deltas[np.asarray(actions)]
+        # angles="xy": directions in data coordinates, so "row + 1" points down the inverted y axis
+        return ax.quiver(rc[:, 1], rc[:, 0], _ARROW * d[:, 1], _ARROW * d[:, 0], angles="xy",
+                         scale_units="xy", scale=1, pivot="tail", zorder=5, **style)
+
+    bad = [s for s in drawn if mask is not None and not mask[s, pi[s]]]
+    bad_set = set(bad)
+    good = [s for s in drawn if s not in bad_set]
+    style = dict(width=0.012, headwidth=4, headlength=4.5)
+    arrows(good, pi[good], color="#1f2937", gid="policy", **style)
+    if mask is not None:
+        tied_cells, tied_actions = [], []
+        for s in drawn:
+            for a in np.flatnonzero(mask[s]):
+                if a != pi[s]:
+                    tied_cells.append(s)
+                    tied_actions.append(int(a))
+        arrows(tied_cells, tied_actions, color="0.55", gid="tied", **{**style, "width": 0.007})
+        arrows(bad, pi[bad], color="#dc2626", gid="suboptimal", **style)
+        for s in bad:
+            r, c = world.coords(s)
+            ax.add_patch(Rectangle((c - 0.46, r - 0.46), 0.92, 0.92, fill=False, edgecolor="#dc2626",
+                                   linewidth=1.5, zorder=4, gid="suboptimal-cell"))
+    ax.set_title("Policy" if title is None else title)
+    return ax
+
+
+def plot_reward(world: GridWorld, reward: ArrayLike, ax: Axes | None = None, *, title: str | None = None) -> Axes:
+    """A reward on the grid as 3-D bars, in the style of Ng & Russell (2000), Figure 2.
+
+    The bars need a 3-D Axes: when ``ax`` is None one is created
+    (``fig.add_subplot(projection="3d")``); a given ``ax`` must be 3-D, e.g. from
+    ``plt.subplots(1, 3, subplot_kw={"projection": "3d"})``. For a flat picture of the same
+    numbers use :func:`plot_values`. The bars are coloured by height, with a colour bar; the
+    row axis is reversed so that row 0 (the goal's row in the default world) is at the back.
+
+    Parameters
+    ----------
+    world : GridWorld
+    reward : array_like, shape (S,)
+        e.g. the reward recovered by :func:`lpirl_teach.irl.finite.lp_irl`
+        (eq. (lp-irl-finite) of ``book/04_lp_irl_finite.md``).
+    ax : 3-D Axes, optional
+    title : str, optional
+        Defaults to "Reward".
+
+    Returns
+    -------
+    Axes
+        The 3-D Axes; its z axis is the reward.
+
+    Examples
+    --------
+    >>> world = GridWorld(n=3)
+    >>> ax = plot_reward(world, world.reward, title="True reward")
+    >>> ax.name, ax.get_zlabel()
+    ('3d', 'reward')
+    >>> plt.close(ax.figure)
+    """
+    world = _check_world(world)
+    r = validate_reward(reward, world.n_states, "reward")
+    if ax is not None and getattr(ax, "name", None) != "3d":
+        raise ValueError(
+            "plot_reward draws 3-D bars and needs a 3-D Axes: pass ax=None, or one made with "
+            "projection='3d' (use plot_values for a 2-D heat map)"
+        )
+    ax = _new_axes(ax, projection="3d")
+    states = [s for s in range(world.n_states) if world.coords(s) not in world.walls]
+    rows, cols = np.array([world.coords(s) for s in states], dtype=float).T
+    heights = r[states]
+    vmin = min(0.0, float(heights.min())) if heights.size else 0.0
+    vmax = max(float(heights.max()) if heights.size else 0.0, vmin + 1e-12)
+    norm = Normalize(vmin=vmin, vmax=vmax)
+    cmap = plt.get_cmap("viridis")
+    width = 0.7
+    # bar3d wants a non-negative dz from a base z: a negative reward is a bar hanging down.
+    ax.bar3d(cols - width / 2, rows - width / 2, np.minimum(heights, 0.0), width, width, np.abs(heights),
+             color=cmap(norm(heights)), shade=True, edgecolor="0.3", linewidth=0.3)
+    n = world.n
+    ax.set_xlim(-0.5, n - 0.5)
+    ax.set_ylim(n - 0.5, -0.5)
+    ax.set_xlabel("column")
+    ax.set_ylabel("row")
+    ax.set_zlabel("reward")
+    ax.view_init(elev=28, azim=-62)
+    mappable = plt.cm.ScalarMappable(norm=norm, cmap=cmap)
+    ax.figure.colorbar(mappable, ax=ax, fraction=0.035, pad=0.16, shrink=0.7, label="reward")
+    ax.set_title("Reward" if title is None else title)
+    return ax
+
+
+def _check_sweep(lambdas: ArrayLike, rewards: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    lam = np.asarray(lambdas, dtype=np.float64)
+    rew = np.asarray(rewards, dtype=np.float64)
+    if lam.ndim != 1 or lam.size == 0:
+        raise ValueError(f"lambdas must be a non-empty 1-D array of penalties, got shape {lam.shape}")
+    if rew.ndim != 2 or rew.shape[0] != lam.size:
+        raise ValueError(
+            f"rewards must have shape ({lam.size}, S) (one recovered reward per lambda), got shape {rew.shape}"
+        )
+    if not (np.all(np.isfinite(lam)) and np.all(np.isfinite(rew))):
+        raise ValueError("lambdas and rewards must be finite")
+    return lam, rew
+
+
+def collapse_index(rewards: ArrayLike, tol: float = NONZERO_TOL) -> int | None:
+    """The first index from which every reward of a sweep is 0 (to ``tol``), or None.
+
+    >>> collapse_index([[1.0, 0.0], [0.0, 0.0], [0.0, 0.0]])
+    1
+    >>> collapse_index([[0.0, 0.0], [1.0, 0.0]]) is None
+    True
+    """
+    zero = np.all(np.abs(np.asarray(rewards, dtype=np.float64)) <= tol, axis=1)
+    if not zero[-1]:
+        return None
+    nonzero = np.flatnonzero(~zero)
+    return 0 if nonzero.size == 0 else int(nonzero[-1]) + 1
+
+
+def plot_lambda_sweep(
+    lambdas: ArrayLike,
+    rewards: ArrayLike,
+    ax: Axes | None = None,
+    *,
+    current: float | None = None,
+    true_reward: ArrayLike | None = None,
+) -> Axes:
+    """What the L1 penalty lambda of eq. (lp-irl-finite) does to the recovered reward.
+
+    Draws, against lambda, ||R||_1 and (on a second y axis) the number of states with
+    |R_s| > :data:`NONZERO_TOL`; with ``true_reward``, also ||R - R_true||_1. A dotted line marks
+    the collapse point, the smallest lambda of the sweep from which R = 0, and a solid one the
+    ``current`` lambda.
+
+    Parameters
+    ----------
+    lambdas : array_like, shape (L,)
+        The penalties, increasing.
+    rewards : array_like, shape (L, S)
+        The reward recovered at each lambda (:func:`lpirl_teach.irl.finite.lambda_sweep`).
+    ax : Axes, optional
+    current : float, optional
+        A lambda to mark (e.g. a slider's value).
+    true_reward : array_like, shape (S,), optional
+
+    Returns
+    -------
+    Axes
+        The main (left) Axes; the count is on its twin.
+
+    Examples
+    --------
+    >>> ax = plot_lambda_sweep([0.0, 1.0, 2.0], [[1.0, -1.0], [1.0, 0.0], [0.0, 0.0]],
+    ...                        true_reward=[1.0, 0.0], current=1.0)
+    >>> len(ax.get_lines())   # ||R||_1, ||R - R_true||_1, the collapse and the current lambda
+    4
+    >>> plt.close(ax.figure)
+    """
+    lam, rew = _check_sweep(lambdas, rewards)
+    if np.any(np.diff(lam) < 0):
+        raise ValueError("lambdas must be sorted in increasing order")
+    ax = _new_axes(ax)
+    if ax.figure.get_figwidth() < 6 and len(ax.figure.axes) == 1:
+        ax.figure.set_size_inches(6.4, 3.8)
+    l1 = np.abs(rew).sum(axis=1)
+    count = (np.abs(rew) > NONZERO_TOL).sum(axis=1)
+    ax.plot(lam, l1, "o-", color="C0", markersize=3.5, label=r"$\|R\|_1$")
+    if true_reward is not None:
+        true = validate_reward(true_reward, rew.shape[1], "true_reward")
+        ax.plot(lam, np.abs(rew - true).sum(axis=1), "s-", color="C2", markersize=3.5,
+                label=r"$\|R - R_{true}\|_1$")
+    twin = ax.twinx()
+    twin.step(lam, count, where="post", color="C1", label="non-zero states")
+    twin.set_ylabel("non-zero states", color="C1")
+    twin.set_ylim(-0.5, rew.shape[1] + 0.5)
+    k = collapse_index(rew)
+    if k is not None:
+        ax.axvline(lam[k], color="0.3", linestyle=":", label=rf"$R = 0$ from $\lambda = {lam[k]:g}$")
+    if current is not None:
+        ax.axvline(float(current), color="C3", linewidth=1.5, label=rf"$\lambda = {float(current):g}$")
+    ax.set_xlabel(r"L1 penalty $\lambda$")
+    ax.set_ylabel("L1 norm")
+    ax.set_ylim(bottom=0)
+    handles, labels = ax.get_legend_handles_labels()
+    h2, l2 = twin.get_legend_handles_labels()
+    ax.legend(handles + h2, labels + l2, fontsize=8, loc="upper right")
+    ax.set_title(r"Recovered reward against $\lambda$")
+    return ax
+
+
+def lambda_sweep_animation(
+    world: GridWorld,
+    lambdas: ArrayLike,
+    rewards: ArrayLike,
+    *,
+    interval: int = 400,
+    dpi: int = 72,
+) -> animation.FuncAnimation:
+    """One frame per lambda: the recovered reward as a heat map beside the sweep curves.
+
+    The static twin of the lambda slider of the notebook widget: ``anim.to_jshtml()`` gives a
+    player that works in a page with no kernel. The figure is closed in pyplot (so that a
+    notebook does not show its first frame a second time, as a still); the animation keeps it
+    alive and ``to_jshtml()`` still draws it.
+
+    Parameters
+    ----------
+    world : GridWorld
+    lambdas : array_like, shape (L,)
+    rewards : array_like, shape (L, S)
+        From :func:`lpirl_teach.irl.finite.lambda_sweep`.
+    interval : int
+        Milliseconds between frames.
+    dpi : int
+        Resolution of the frames; low keeps the embedded player small.
+
+    Returns
+    -------
+    matplotlib.animation.FuncAnimation
+
+    Examples
+    --------
+    >>> world = GridWorld(n=2)
+    >>> anim = lambda_sweep_animation(world, [0.0, 5.0], [[0.5, 0, 0, -0.5], [0, 0, 0, 0]])
+    >>> "<script" in anim.to_jshtml()
+    True
+    """
+    world = _check_world(world)
+    lam, rew = _check_sweep(lambdas, rewards)
+    if rew.shape[1] != world.n_states:
+        raise ValueError(f"rewards must have one column per state ({world.n_states}), got {rew.shape[1]}")
+    fig, (ax_grid, ax_sweep) = plt.subplots(1, 2, figsize=(8.4, 3.4), dpi=dpi,
+                                            gridspec_kw={"width_ratios": [1, 1.35]})
+    limit = max(float(np.max(np.abs(rew))), 1e-12)
+    image = ax_grid.imshow(world.grid(rew[0]), cmap="RdBu_r", vmin=-limit, vmax=limit, origin="upper",
+                           interpolation="nearest", extent=(-0.5, world.n - 0.5, world.n - 0.5, -0.5))
+    _frame_grid(world, ax_grid)
+    _draw_walls(world, ax_grid)
+    r, c = world.goal
+    ax_grid.text(c, r, "G", ha="center", va="center", fontsize=9, fontweight="bold", color="#f97316")
+    fig.colorbar(image, ax=ax_grid, fraction=0.046, pad=0.04, label="reward")
+    plot_lambda_sweep(lam, rew, ax_sweep, current=lam[0], true_reward=world.reward)
+    marker = ax_sweep.get_lines()[-1]  # the "current" line drawn last by plot_lambda_sweep
+    fig.tight_layout()
+
+    def update(i: int):
+        image.set_data(world.grid(rew[i]))
+        marker.set_xdata([lam[i], lam[i]])
+        count = int((np.abs(rew[i]) > NONZERO_TOL).sum())
+        ax_grid.set_title(rf"$\lambda = {lam[i]:.2f}$: {count} non-zero", fontsize=10)
+        return image, marker
+
+    update(0)
+    anim = animation.FuncAnimation(fig, update, frames=lam.size, interval=interval, blit=False)
+    plt.close(fig)
+    return anim
