@@ -19,15 +19,21 @@ from lpirl_teach.planning import (
     value_iteration,
 )
 from lpirl_teach.irl.finite import IRLResult, finite_lp_problem, lp_irl
+from lpirl_teach.irl.large import LargeIRLResult, lp_irl_large
+from lpirl_teach.features import RBFBasis, gaussian_rbf
 
 __all__ = [
     "Action",
     "FiniteMDP",
     "GridWorld",
     "IRLResult",
+    "LargeIRLResult",
+    "RBFBasis",
     "finite_lp_problem",
+    "gaussian_rbf",
     "greedy_policy",
     "lp_irl",
+    "lp_irl_large",
     "optimal_actions",
     "policy_evaluation",
     "policy_iteration",
