@@ -17,7 +17,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from lpirl_teach.mdp import FiniteMDP
 
-__all__ = ["Trajectories", "discounted_sums", "sample_trajectories"]
+__all__ = ["Trajectories", "discounted_sums", "sample_stochastic_trajectories", "sample_trajectories"]
 
 
 @dataclass(frozen=True)
@@ -136,3 +136,55 @@ def discounted_sums(values: ArrayLike, gamma: float) -> NDArray[np.float64]:
         raise ValueError(f"values must have shape (m, T) or (m, T, d), got shape {x.shape}")
     weights = gamma ** np.arange(x.shape[1])
     return np.einsum("t,mt...->m...", weights, x)
+
+
+def sample_stochastic_trajectories(
+    mdp: FiniteMDP,
+    probabilities: ArrayLike,
+    n_trajectories: int,
+    horizon: int,
+    *,
+    seed: int | np.random.Generator | None = None,
+    start: int | ArrayLike | None = None,
+) -> Trajectories:
+    """Roll out a stochastic policy: a_t ~ pi(. | s_t), then s_{t+1} ~ P(. | s_t, a_t).
+
+    Parameters
+    ----------
+    mdp : FiniteMDP
+    probabilities : array_like, shape (S, A)
+        Row ``s`` is the distribution of the action taken in ``s``.
+    n_trajectories, horizon, seed, start
+        As in :func:`sample_trajectories`.
+
+    Examples
+    --------
+    >>> mdp = FiniteMDP([np.eye(2), [[0.0, 1.0], [1.0, 0.0]]], gamma=0.9)   # stay / switch
+    >>> sample_stochastic_trajectories(mdp, [[0.0, 1.0], [1.0, 0.0]], 1, 3, start=0).states
+    array([[0, 1, 1, 1]])
+    """
+    probs = np.asarray(probabilities, dtype=np.float64)
+    if probs.shape != (mdp.n_states, mdp.n_actions):
+        raise ValueError(
+            f"probabilities must have shape ({mdp.n_states}, {mdp.n_actions}), got shape {probs.shape}"
+        )
+    if np.any(probs < 0) or np.any(np.abs(probs.sum(axis=1) - 1.0) > 1e-8):
+        raise ValueError("probabilities must be non-negative with rows summing to 1")
+    rng = np.random.default_rng(seed)
+    # A zero-step rollout draws s_0 with the same start handling (and checks) as the
+    # deterministic sampler, so the two never disagree on what ``start`` means.
+    first = sample_trajectories(mdp, np.zeros(mdp.n_states, dtype=np.int_), n_trajectories, 0, seed=rng, start=start)
+    S = mdp.n_states
+    states = np.empty((n_trajectories, horizon + 1), dtype=np.int_)
+    actions = np.empty((n_trajectories, horizon), dtype=np.int_)
+    states[:, 0] = first.states[:, 0]
+    for t in range(horizon):
+        a = _sample_rows(probs[states[:, t]], rng)
+        actions[:, t] = a
+        rows = np.empty((n_trajectories, S))
+        for action in np.unique(a):
+            pick = a == action
+            block = mdp.P[action][states[pick, t]]
+            rows[pick] = block.toarray() if hasattr(block, "toarray") else block
+        states[:, t + 1] = _sample_rows(rows, rng)
+    return Trajectories(states=states, actions=actions)

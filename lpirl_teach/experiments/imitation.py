@@ -1,0 +1,370 @@
+"""Behaviour cloning, DAgger and LP-IRL side by side, and the transfer experiment.
+
+The experiments of ``book/03_imitation_learning.md`` (sections "How many demonstrations?" and
+"Does the reward transfer?"), and of ``scripts/reproduce_imitation.py`` at full size.
+
+Every method starts from the same expert demonstrations, sampled with
+:func:`lpirl_teach.rollouts.sample_trajectories` from the expert's optimal policy:
+
+* ``"BC (table)"`` -- :func:`lpirl_teach.imitation.behaviour_cloning`, uniform at unseen states;
+* ``"BC (features)"`` -- :func:`lpirl_teach.imitation.behaviour_cloning_features` on
+  :func:`lpirl_teach.imitation.grid_features`;
+* ``"DAgger"`` -- :func:`lpirl_teach.imitation.dagger` with the table learner, one expert
+  demonstration then ``n_demonstrations - 1`` rounds of one learner rollout each, so that it
+  asks the oracle for exactly as many labels as behaviour cloning gets;
+* ``"LP-IRL"`` -- :func:`lpirl_teach.imitation.lp_irl_from_demonstrations`, unvisited states
+  filled with the feature clone's guess, then policy iteration on the recovered reward.
+
+Each policy is scored by its true discounted return from the start state and by the fraction
+of (non-wall) states where it takes an optimal action (ties count).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+
+from lpirl_teach.envs.gridworld import GridWorld
+from lpirl_teach.imitation import (
+    behaviour_cloning,
+    behaviour_cloning_features,
+    dagger,
+    expected_return,
+    grid_features,
+    lp_irl_from_demonstrations,
+    optimal_action_fraction,
+    policy_matrix,
+)
+from lpirl_teach.irl.finite import lp_irl
+from lpirl_teach.mdp import check_nonnegative
+from lpirl_teach.planning import optimal_actions, policy_iteration
+from lpirl_teach.rollouts import Trajectories, sample_trajectories
+
+__all__ = [
+    "METHODS",
+    "Comparison",
+    "DemonstrationSweep",
+    "TransferResult",
+    "compare_methods",
+    "demonstration_sweep",
+    "transfer_experiment",
+]
+
+#: The methods of :func:`compare_methods`, in the order of the figures.
+METHODS = ("BC (table)", "BC (features)", "DAgger", "LP-IRL")
+
+
+def _open_states(world: GridWorld) -> NDArray[np.int_]:
+    """The states that are not wall cells: the only ones a policy can be judged on."""
+    walls = {world.state(*w) for w in world.walls}
+    return np.array([s for s in range(world.n_states) if s not in walls], dtype=np.int_)
+
+
+def _check_count(name: str, value: object, low: int = 1) -> int:
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < low:
+        raise ValueError(f"{name} must be an integer >= {low}, got {value!r}")
+    return int(value)
+
+
+@dataclass(frozen=True)
+class Comparison:
+    """The answer of :func:`compare_methods`.
+
+    Attributes
+    ----------
+    policies : dict of str to ndarray, shape (S, A)
+        The acting distribution of each method (and of ``"expert"``).
+    returns : dict of str to float
+        True discounted return from the start state.
+    optimal_fractions : dict of str to float
+        Fraction of non-wall states where the policy takes an optimal action.
+    n_labels : int
+        Expert labels each method saw (the same for all).
+    reward : ndarray, shape (S,)
+        The reward LP-IRL recovered.
+    estimated_policy : ndarray of int, shape (S,)
+        The expert policy LP-IRL was given (majority actions, filled where unvisited).
+    visited : ndarray of bool, shape (S,)
+        The states the demonstrations visit.
+    demonstrations : Trajectories
+    """
+
+    policies: dict
+    returns: dict
+    optimal_fractions: dict
+    n_labels: int
+    reward: NDArray[np.float64]
+    estimated_policy: NDArray[np.int_]
+    visited: NDArray[np.bool_]
+    demonstrations: Trajectories
+
+
+def compare_methods(
+    world: GridWorld,
+    n_demonstrations: int,
+    *,
+    seed: int = 0,
+    horizon: int = 20,
+    l1_penalty: float = 4.0,
+    unvisited: str = "fill",
+) -> Comparison:
+    """Passive, interactive and active imitation from the same demonstrations.
+
+    Parameters
+    ----------
+    world : GridWorld
+        The task; its optimal policy (policy iteration on the true reward) is the expert.
+    n_demonstrations : int
+        Expert trajectories m >= 1, each of ``horizon`` steps from the world's start.
+    seed : int
+        Seeds the demonstrations and DAgger's rollouts.
+    horizon : int
+        Steps per trajectory.
+    l1_penalty : float
+        lambda of LP-IRL (the paper's convention). At 4, inside [3, 6], the full expert
+        policy of the 5 x 5 grid gives back exactly the true reward.
+    unvisited : {"fill", "exclude"}
+        How LP-IRL treats states the demonstrations never visit (see
+        :func:`lpirl_teach.imitation.lp_irl_from_demonstrations`); the fill is the feature
+        clone's guess.
+
+    Returns
+    -------
+    Comparison
+
+    Examples
+    --------
+    >>> c = compare_methods(GridWorld(n=5), 20, seed=0)
+    >>> sorted(c.returns) == sorted(("expert",) + METHODS)
+    True
+    >>> c.n_labels
+    400
+    >>> all(c.returns[m] <= c.returns["expert"] + 1e-9 for m in METHODS)   # nobody beats the optimum
+    True
+    """
+    m = _check_count("n_demonstrations", n_demonstrations)
+    horizon = _check_count("horizon", horizon)
+    l1_penalty = check_nonnegative("l1_penalty", l1_penalty)
+    mdp = world.mdp
+    S, A = mdp.n_states, mdp.n_actions
+    expert = policy_iteration(mdp).policy
+    mask = optimal_actions(mdp)
+    rng = np.random.default_rng(seed)
+    demos = sample_trajectories(mdp, expert, m, horizon, seed=rng)
+    states, actions = demos.state_action_pairs()
+    phi = grid_features(world)
+    bc_table = behaviour_cloning(states, actions, S, A)
+    bc_features = behaviour_cloning_features(phi, states, actions, A)
+    # DAgger gets the first demonstration, then asks the oracle along its own rollouts until it
+    # holds as many labels as behaviour cloning: m * horizon.
+    dag = dagger(mdp, expert, n_iterations=m - 1, n_initial=1, n_trajectories=1, horizon=horizon,
+                 seed=rng)
+    irl = lp_irl_from_demonstrations(mdp, demos, l1_penalty=l1_penalty, unvisited=unvisited,
+                                     fill=bc_features.policy)
+    policies = {
+        "expert": policy_matrix(expert, S, A),
+        "BC (table)": bc_table.acting,
+        "BC (features)": bc_features.acting,
+        "DAgger": dag.policy.acting,
+        "LP-IRL": policy_matrix(irl.planned.policy, S, A),
+    }
+    open_states = _open_states(world)
+    return Comparison(
+        policies=policies,
+        returns={k: expected_return(mdp, p) for k, p in policies.items()},
+        optimal_fractions={k: optimal_action_fraction(p, mask, open_states) for k, p in policies.items()},
+        n_labels=int(states.size),
+        reward=irl.reward,
+        estimated_policy=irl.estimated_policy,
+        visited=irl.visited,
+        demonstrations=demos,
+    )
+
+
+@dataclass(frozen=True)
+class DemonstrationSweep:
+    """The answer of :func:`demonstration_sweep`.
+
+    Attributes
+    ----------
+    n_demonstrations : ndarray of int, shape (N,)
+    seeds : ndarray of int, shape (K,)
+    methods : tuple of str, length M
+    returns : ndarray, shape (M, N, K)
+        ``returns[i, j, k]``: true return of method i with n_demonstrations[j] at seeds[k].
+    optimal_fractions : ndarray, shape (M, N, K)
+    optimal_return : float
+        The expert's (optimal) return.
+    """
+
+    n_demonstrations: NDArray[np.int_]
+    seeds: NDArray[np.int_]
+    methods: tuple
+    returns: NDArray[np.float64]
+    optimal_fractions: NDArray[np.float64]
+    optimal_return: float
+
+
+def demonstration_sweep(
+    world: GridWorld,
+    n_demonstrations=(1, 2, 5, 10, 20, 50, 100, 200),
+    seeds=(0, 1, 2, 3, 4),
+    **kwargs,
+) -> DemonstrationSweep:
+    """Run :func:`compare_methods` for every number of demonstrations and every seed.
+
+    ``kwargs`` go to :func:`compare_methods` (``horizon``, ``l1_penalty``, ``unvisited``).
+
+    >>> sweep = demonstration_sweep(GridWorld(n=3), (1, 5), seeds=(0, 1))
+    >>> sweep.returns.shape
+    (4, 2, 2)
+    """
+    n_values = np.array([_check_count("n_demonstrations", m) for m in n_demonstrations], dtype=np.int_)
+    seeds = np.asarray(seeds, dtype=np.int_)
+    returns = np.empty((len(METHODS), n_values.size, seeds.size))
+    fractions = np.empty_like(returns)
+    optimal_return = np.nan
+    for j, m in enumerate(n_values):
+        for k, seed in enumerate(seeds):
+            c = compare_methods(world, int(m), seed=int(seed), **kwargs)
+            optimal_return = c.returns["expert"]
+            for i, name in enumerate(METHODS):
+                returns[i, j, k] = c.returns[name]
+                fractions[i, j, k] = c.optimal_fractions[name]
+    return DemonstrationSweep(n_values, seeds, METHODS, returns, fractions, float(optimal_return))
+
+
+@dataclass(frozen=True)
+class TransferResult:
+    """The answer of :func:`transfer_experiment`.
+
+    Attributes
+    ----------
+    names : tuple of str
+        The policies compared: ``"expert (carried over)"``, ``"BC (table)"``,
+        ``"BC (features)"``, ``"DAgger"``, then for every lambda ``"LP-IRL demos, lambda=..."``
+        (reward from the demonstrations) and ``"LP-IRL full policy, lambda=..."`` (reward from
+        the expert's whole policy, to separate the LP's own degeneracy from missing data).
+    returns_before, returns_after : ndarray, shape (len(names),)
+        True return in the original world, and in the changed world (IRL rows re-planned there
+        with their recovered reward; the others carried over unchanged).
+    optimal_fractions_after : ndarray, shape (len(names),)
+        Fraction of the changed world's open states where the policy acts optimally there.
+    optimal_return_before, optimal_return_after : float
+        What an optimal policy earns in each world.
+    rewards : dict of str to ndarray, shape (S,)
+        The recovered reward of each IRL row.
+    policies_after : dict of str to ndarray, shape (S, A)
+        The policy each row runs in the changed world.
+    """
+
+    names: tuple
+    returns_before: NDArray[np.float64]
+    returns_after: NDArray[np.float64]
+    optimal_fractions_after: NDArray[np.float64]
+    optimal_return_before: float
+    optimal_return_after: float
+    rewards: dict = field(default_factory=dict)
+    policies_after: dict = field(default_factory=dict)
+
+    def table(self) -> str:
+        """The result as aligned text, numbers rounded to 3 decimals."""
+        width = max(len(n) for n in self.names)
+        lines = [f"{'policy':<{width}}  before  after  optimal-after"]
+        for i, name in enumerate(self.names):
+            lines.append(
+                f"{name:<{width}}  {self.returns_before[i]:6.3f}  {self.returns_after[i]:5.3f}"
+                f"  {self.optimal_fractions_after[i]:13.2f}"
+            )
+        lines.append(f"{'optimum':<{width}}  {self.optimal_return_before:6.3f}  {self.optimal_return_after:5.3f}")
+        return "\n".join(lines)
+
+
+def transfer_experiment(
+    world: GridWorld,
+    changed_world: GridWorld,
+    *,
+    n_demonstrations: int = 20,
+    seed: int = 0,
+    horizon: int = 20,
+    l1_penalties=(0.0, 1.05, 4.0),
+) -> TransferResult:
+    """Learn in ``world``, then act in ``changed_world``: the same task, other dynamics or start.
+
+    The copied policies (behaviour cloning, DAgger, the expert's own) are carried over state
+    by state. LP-IRL's recovered reward is carried over instead, and policy iteration re-plans
+    with it in the changed dynamics -- the argument of section "Why recover a reward?" of the
+    chapter. The true reward is the same in both worlds (the goal must not move), so every
+    policy is scored by the true return in the world it acts in.
+
+    Parameters
+    ----------
+    world, changed_world : GridWorld
+        Same size and goal; e.g. ``changed_world = GridWorld(walls=...)``, another ``noise``
+        or another ``start``.
+    n_demonstrations, seed, horizon
+        The demonstrations, as in :func:`compare_methods`.
+    l1_penalties : sequence of float
+        The lambdas of the LP-IRL rows.
+
+    Returns
+    -------
+    TransferResult
+
+    Examples
+    --------
+    >>> wall = GridWorld(walls=[(2, 1), (2, 2), (2, 3), (2, 4)])
+    >>> result = transfer_experiment(GridWorld(), wall, l1_penalties=(4.0,))
+    >>> i = result.names.index("LP-IRL full policy, lambda=4")
+    >>> bool(np.isclose(result.returns_after[i], result.optimal_return_after))  # true reward back
+    True
+    """
+    if changed_world.n != world.n or changed_world.goal != world.goal:
+        raise ValueError(
+            "changed_world must have the same size n and goal as world (the task stays the "
+            f"same); got n={changed_world.n}, goal={changed_world.goal} vs n={world.n}, goal={world.goal}"
+        )
+    m = _check_count("n_demonstrations", n_demonstrations)
+    mdp, new_mdp = world.mdp, changed_world.mdp
+    S, A = mdp.n_states, mdp.n_actions
+    base = compare_methods(world, m, seed=seed, horizon=horizon)
+    expert = policy_iteration(mdp).policy
+    new_mask = optimal_actions(new_mdp)
+    open_states = _open_states(changed_world)
+
+    names, before, after, fractions = [], [], [], []
+    policies_after, rewards = {}, {}
+
+    def add(name: str, policy_before, policy_after) -> None:
+        names.append(name)
+        before.append(expected_return(mdp, policy_before))
+        after.append(expected_return(new_mdp, policy_after))
+        fractions.append(optimal_action_fraction(policy_after, new_mask, open_states))
+        policies_after[name] = policy_matrix(policy_after, S, A)
+
+    add("expert (carried over)", expert, expert)
+    for name in ("BC (table)", "BC (features)", "DAgger"):
+        add(name, base.policies[name], base.policies[name])
+    fill = np.argmax(base.policies["BC (features)"], axis=1)
+    for lam in l1_penalties:
+        lam = check_nonnegative("l1_penalties", lam)
+        label = f"lambda={lam:g}"
+        from_demos = lp_irl_from_demonstrations(mdp, base.demonstrations, l1_penalty=lam, fill=fill,
+                                                unvisited="fill").reward
+        full = lp_irl(mdp, expert, l1_penalty=lam).reward
+        for kind, reward in (("demos", from_demos), ("full policy", full)):
+            name = f"LP-IRL {kind}, {label}"
+            rewards[name] = reward
+            add(name, policy_iteration(mdp, R=reward).policy, policy_iteration(new_mdp, R=reward).policy)
+    return TransferResult(
+        names=tuple(names),
+        returns_before=np.array(before),
+        returns_after=np.array(after),
+        optimal_fractions_after=np.array(fractions),
+        optimal_return_before=expected_return(mdp, expert),
+        optimal_return_after=expected_return(new_mdp, policy_iteration(new_mdp).policy),
+        rewards=rewards,
+        policies_after=policies_after,
+    )
