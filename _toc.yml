@@ -10,3 +10,4 @@ parts:
       - file: book/06_irl_trajectories
       - file: book/07_errata
       - file: book/08_references
+      - file: book/09_api

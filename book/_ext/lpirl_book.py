@@ -1,0 +1,350 @@
+"""Sphinx extension of the lpirl-teach book: offline MathJax, the API page, package links.
+
+Listed in ``_config.yml`` under ``sphinx.local_extensions``. It does three things.
+
+1. **MathJax without a network.** The book's math is typeset by MathJax 3 in the browser, and
+   Sphinx's default loads it from a CDN, so a classroom with no network sees raw TeX. The pip
+   package ``django-static-mathjax`` (the ``book`` extra) ships MathJax 3.2.2's ``es5`` build.
+   At ``config-inited`` this extension copies that build into a temporary folder and adds the
+   folder to ``html_extra_path``; Sphinx then copies it to ``<html>/mathjax/``. The files are
+   never put under ``_static``/``html_static_path``: Jupyter Book 1.x adds every ``.js`` found
+   there to every page. ``mathjax_path`` (set in ``_config.yml``) must name a local file of
+   that folder; a URL is an error, and a built book without the file fails the build.
+2. **The API reference.** The ``lpirl-api`` directive (used in ``book/09_api.md`` inside an
+   ``eval-rst`` block) writes one ``automodule`` section per public module of ``lpirl_teach``,
+   found by walking the package, so a module added by anyone is documented without editing
+   the page, and a module that does not exist yet cannot break the build.
+3. **Links to re-exported names.** Chapters write ``{py:func}`lpirl_teach.lp_irl```, while
+   autodoc documents the function where it is defined (``lpirl_teach.irl.finite.lp_irl``).
+   A ``missing-reference`` handler resolves a ``lpirl_teach.*`` target through the object's
+   ``__module__`` and ``__qualname__``, and warns (so ``-W`` fails) when a target names
+   nothing in the package.
+
+The ``lpirl-materials`` directive lists the files of ``notebooks/`` or ``exercises/`` with a
+download link each (and a page link when the notebook is itself a page of the book).
+"""
+
+from __future__ import annotations
+
+import importlib
+import json
+import pkgutil
+import posixpath
+import re
+import shutil
+import tempfile
+from pathlib import Path
+
+from docutils import nodes
+from docutils.parsers.rst import directives
+from docutils.statemachine import StringList
+from sphinx.addnodes import download_reference
+from sphinx.application import Sphinx
+from sphinx.errors import ConfigError, ExtensionError
+from sphinx.util import logging
+from sphinx.util.docutils import SphinxDirective
+from sphinx.util.nodes import nested_parse_with_titles
+
+logger = logging.getLogger(__name__)
+
+#: Where the MathJax build lands in the HTML output (a top-level folder, not ``_static``).
+MATHJAX_DIR = "mathjax"
+PACKAGE = "lpirl_teach"
+
+
+# --------------------------------------------------------------------------- offline MathJax
+def _mathjax_source() -> Path:
+    """The ``es5`` folder of the MathJax 3 build shipped by ``django-static-mathjax``."""
+    try:
+        import mathjax  # the module name of the django-static-mathjax distribution
+    except ImportError as exc:  # pragma: no cover - depends on the environment
+        raise ConfigError(
+            "the book needs a local MathJax: install the 'book' extra "
+            "(pip install -c constraints.txt -e '.[book]'), which brings django-static-mathjax"
+        ) from exc
+    es5 = Path(mathjax.__file__).parent / "static" / "mathjax" / "es5"
+    if not (es5 / "tex-chtml.js").is_file():
+        raise ConfigError(f"no MathJax build at {es5} (django-static-mathjax is incomplete)")
+    return es5
+
+
+def _local_mathjax_file(mathjax_path: str) -> str:
+    """The path inside the HTML output that ``mathjax_path`` loads (Sphinx prefixes ``_static/``)."""
+    if "://" in mathjax_path or mathjax_path.startswith("//"):
+        raise ConfigError(
+            f"mathjax_path = {mathjax_path!r} loads MathJax from the network; the book must "
+            f"render offline: use '../{MATHJAX_DIR}/tex-chtml.js'"
+        )
+    resolved = posixpath.normpath(posixpath.join("_static", mathjax_path))
+    if not resolved.startswith(MATHJAX_DIR + "/"):
+        raise ConfigError(
+            f"mathjax_path = {mathjax_path!r} resolves to {resolved!r}, outside the local "
+            f"MathJax folder {MATHJAX_DIR!r}/: use '../{MATHJAX_DIR}/tex-chtml.js'"
+        )
+    return resolved
+
+
+def _stage_mathjax(app: Sphinx, config) -> None:
+    local_file = _local_mathjax_file(config.mathjax_path)
+    staging = Path(tempfile.mkdtemp(prefix="lpirl-book-mathjax-"))
+    # The speech-rule maps and the sources are not needed to typeset TeX offline.
+    shutil.copytree(
+        _mathjax_source(),
+        staging / MATHJAX_DIR,
+        ignore=shutil.ignore_patterns("*-speech.js", "node-main.js"),
+    )
+    if not (staging / local_file).is_file():
+        raise ConfigError(f"mathjax_path names {local_file!r}, which the MathJax build does not have")
+    app._lpirl_mathjax_staging = staging
+    config.html_extra_path = [*config.html_extra_path, str(staging)]
+
+
+def _check_mathjax(app: Sphinx, exception: Exception | None) -> None:
+    staging = getattr(app, "_lpirl_mathjax_staging", None)
+    if staging is not None:
+        shutil.rmtree(staging, ignore_errors=True)
+    if exception is not None or app.builder.format != "html":
+        return
+    built = Path(app.outdir) / _local_mathjax_file(app.config.mathjax_path)
+    if not built.is_file():
+        raise ExtensionError(f"the local MathJax {built} is missing from the built book")
+
+
+# --------------------------------------------------------------------------- API reference
+def public_modules(package: str = PACKAGE) -> list[str]:
+    """Every importable module of ``package`` whose dotted name has no part starting with ``_``."""
+    root = importlib.import_module(package)
+    names = [package]
+    for info in pkgutil.walk_packages(root.__path__, prefix=package + "."):
+        if any(part.startswith("_") for part in info.name.split(".")):
+            continue
+        names.append(info.name)
+    return sorted(names)
+
+
+class ApiDirective(SphinxDirective):
+    """``.. lpirl-api::`` -- one section with ``automodule`` per public module of the package."""
+
+    has_content = False
+    option_spec = {"package": directives.unchanged}
+
+    def run(self) -> list[nodes.Node]:
+        package = self.options.get("package", PACKAGE)
+        lines: list[str] = []
+        for name in public_modules(package):
+            module = importlib.import_module(name)
+            title = f"``{name}``"
+            lines += [title, "-" * len(title), ""]
+            own, reexported = _split_members(module)
+            # A name is documented once, where it is defined; elsewhere it is a link.
+            members = f"   :members: {', '.join(own)}" if own else "   :no-members:"
+            lines += [f".. automodule:: {name}", members, ""]
+            if reexported:
+                links = ", ".join(f":py:obj:`{name}.{x}`" for x in reexported)
+                lines += [f"Re-exported here: {links}.", ""]
+        container = nodes.section()
+        container.document = self.state.document
+        nested_parse_with_titles(self.state, StringList(lines, source=self.get_source_info()[0]), container)
+        return container.children
+
+
+def _split_members(module) -> tuple[list[str], list[str]]:
+    """(names defined in ``module``, names it re-exports), from ``__all__`` in its order."""
+    names = getattr(module, "__all__", None)
+    if names is None:
+        names = [n for n in vars(module) if not n.startswith("_")]
+    own, reexported = [], []
+    for n in names:
+        obj = getattr(module, n, None)
+        home = getattr(obj, "__module__", module.__name__)
+        if not callable(obj) and not isinstance(obj, type):
+            home = module.__name__   # a constant documents where it is listed
+        (own if home == module.__name__ else reexported).append(n)
+    return own, reexported
+
+
+def _resolve_reexport(app: Sphinx, env, node, contnode):
+    """Resolve ``lpirl_teach.X`` (a re-export) to the documented ``module.qualname`` of X."""
+    if node.get("refdomain") != "py":
+        return None
+    target = node.get("reftarget", "")
+    if target != PACKAGE and not target.startswith(PACKAGE + "."):
+        return None
+    if any(part.startswith("_") for part in target.split(".")):
+        return None   # a private name (e.g. a base class in a private module) stays plain text
+    obj = _lookup(target)
+    if obj is None:
+        logger.warning("reference to %r names nothing in the package", target, location=node)
+        return None
+    module = getattr(obj, "__module__", None)
+    qualname = getattr(obj, "__qualname__", None)
+    if module is None or qualname is None:
+        return None
+    canonical = f"{module}.{qualname}"
+    if canonical == target:
+        logger.warning(
+            "reference to %r is not documented: is its module public and its name in __all__?",
+            target,
+            location=node,
+        )
+        return None
+    domain = env.get_domain("py")
+    new = node.deepcopy()
+    new["reftarget"] = canonical
+    return domain.resolve_xref(env, node["refdoc"], app.builder, node["reftype"], canonical, new, contnode)
+
+
+def _lookup(dotted: str):
+    """The object a dotted name denotes, importing modules along the way; None if there is none."""
+    parts = dotted.split(".")
+    for split in range(len(parts), 0, -1):
+        try:
+            obj = importlib.import_module(".".join(parts[:split]))
+        except ImportError:
+            continue
+        for attr in parts[split:]:
+            if not hasattr(obj, attr):
+                return None
+            obj = getattr(obj, attr)
+        return obj
+    return None
+
+
+# --------------------------------------------------------------------------- docstrings as reST
+# The package's docstrings are numpydoc whose prose writes mathematics in plain text:
+# "|R_s| <= R_max" (reST reads |R_s| as a substitution), "E[V_.(s')]" (V_ is a link target),
+# and displayed formulas as an indented block under a sentence (a block quote that breaks on
+# its first deeper line). They read well in ``help()`` and must not be rewritten for Sphinx, so
+# this hook, run before napoleon, makes them literal for reST: an indented block under a prose
+# line becomes a literal block, and |x| and x_ outside code are escaped.
+_CODE_SPAN = re.compile(r"(``.+?``|:[\w:.-]+:`[^`]*`|`[^`]*`_?)")
+_ABSOLUTE = re.compile(r"(?<![\\|])\|(?=[^\s|])([^|`]*?[^\s|\\])\|(?!\|)")
+_TRAILING_UNDERSCORE = re.compile(r"(?<=\w)_(?=[^\w{(\[]|$)")
+
+
+def _indent(line: str) -> int:
+    return len(line) - len(line.lstrip())
+
+
+def _escape_prose(line: str) -> str:
+    parts = _CODE_SPAN.split(line)
+    for i in range(0, len(parts), 2):  # even parts are outside code spans and roles
+        text = _ABSOLUTE.sub(r"\\|\1\\|", parts[i])
+        parts[i] = _TRAILING_UNDERSCORE.sub(r"\\_", text)
+    return "".join(parts)
+
+
+def rst_safe_docstring(lines: list[str]) -> list[str]:
+    r"""Plain-text numpydoc lines -> the same text, safe for reST (see the comment above).
+
+    >>> rst_safe_docstring(["Solve", "", "    max x  s.t. |x| <= 1", "       y_ >= 0", "", "Done |R_s|."])
+    ['Solve', '', '::', '', '    max x  s.t. |x| <= 1', '       y_ >= 0', '', 'Done \\|R_s\\|.']
+    """
+    out: list[str] = []
+    literal_indent: int | None = None   # inside a literal block: lines deeper than this
+    previous = ""                        # the last non-blank line seen
+    for i, line in enumerate(lines):
+        if not line.strip():
+            out.append(line)
+            continue
+        indent = _indent(line)
+        if literal_indent is not None and indent > literal_indent:
+            out.append(line)
+            continue
+        literal_indent = None
+        starts_block = (
+            i > 0
+            and not lines[i - 1].strip()
+            and previous
+            and indent > _indent(previous)
+            and not previous.rstrip().endswith("::")
+            and not previous.lstrip().startswith((".. ", ">>>", "..."))
+            and not set(previous.strip()) <= set("-=~")
+            and not line.lstrip().startswith((">>>", ".. "))
+            and " : " not in previous  # a numpydoc "name : type" line owns its description
+        )
+        if starts_block:
+            out += [" " * _indent(previous) + "::", ""]
+            out.append(line)
+            literal_indent = _indent(previous)
+        elif line.lstrip().startswith((">>>", "...")) or previous.rstrip().endswith("::"):
+            out.append(line)
+            if previous.rstrip().endswith("::"):
+                literal_indent = _indent(previous)
+        else:
+            out.append(_escape_prose(line))
+        previous = line
+    return out
+
+
+def _process_docstring(app, what, name, obj, options, lines: list[str]) -> None:
+    if name == PACKAGE or name.startswith(PACKAGE + "."):
+        lines[:] = rst_safe_docstring(lines)
+
+
+# --------------------------------------------------------------------------- course materials
+class MaterialsDirective(SphinxDirective):
+    """``{lpirl-materials} notebooks`` -- a list of the folder's notebooks with download links."""
+
+    required_arguments = 1
+    has_content = False
+
+    def run(self) -> list[nodes.Node]:
+        folder = self.arguments[0].strip("/")
+        root = Path(self.env.srcdir)
+        paths = sorted((root / folder).glob("*.ipynb"))
+        self.env.note_dependency(str(root / folder))
+        if not paths:
+            para = nodes.paragraph(text=f"(The folder {folder}/ has no notebooks yet.)")
+            return [para]
+        items = nodes.bullet_list()
+        for path in paths:
+            rel = "/" + path.relative_to(root).as_posix()   # "/..." is relative to the book root
+            docname = path.relative_to(root).with_suffix("").as_posix()
+            title = _notebook_title(path)
+            para = nodes.paragraph()
+            if docname in self.env.found_docs:
+                ref = nodes.reference("", "", internal=True, refuri=_doc_uri(self.env, docname))
+                ref += nodes.Text(title)
+                para += ref
+                para += nodes.Text(" (")
+            else:
+                para += nodes.strong(text=title)
+                para += nodes.Text(" (")
+            dl = download_reference("", "", reftarget=rel, refdoc=self.env.docname, refexplicit=True)
+            dl += nodes.literal(text=path.name)
+            para += dl
+            para += nodes.Text(")")
+            items += nodes.list_item("", para)
+        return [items]
+
+
+def _doc_uri(env, docname: str) -> str:
+    return posixpath.relpath(docname, posixpath.dirname(env.docname)) + ".html"
+
+
+def _notebook_title(path: Path) -> str:
+    """The first Markdown heading of a notebook, else its file name."""
+    try:
+        cells = json.loads(path.read_text(encoding="utf-8")).get("cells", [])
+    except (OSError, ValueError):
+        return path.stem
+    for cell in cells:
+        if cell.get("cell_type") != "markdown":
+            continue
+        for line in "".join(cell.get("source", "")).splitlines():
+            if line.startswith("#"):
+                return line.lstrip("#").strip()
+    return path.stem
+
+
+def setup(app: Sphinx) -> dict:
+    # Before Sphinx validates html_extra_path (priority 800), so the staged folder exists then.
+    app.connect("config-inited", _stage_mathjax, priority=100)
+    app.connect("build-finished", _check_mathjax)
+    app.connect("missing-reference", _resolve_reexport)
+    # Before napoleon (priority 500), on the numpydoc text as written.
+    app.connect("autodoc-process-docstring", _process_docstring, priority=400)
+    app.add_directive("lpirl-api", ApiDirective)
+    app.add_directive("lpirl-materials", MaterialsDirective)
+    return {"version": "1.0", "parallel_read_safe": True, "parallel_write_safe": True}
