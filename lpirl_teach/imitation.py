@@ -437,10 +437,16 @@ def behaviour_cloning_features(
 
     solution = opt.minimize(
         loss_and_grad, np.zeros(d * n_actions), jac=True, method="L-BFGS-B",
-        options={"maxiter": 2000, "gtol": 1e-8},
+        options={"maxiter": 5000, "ftol": 1e-14, "gtol": 1e-9},
     )
-    if not solution.success:
-        raise RuntimeError(f"L-BFGS did not converge on the behaviour-cloning loss: {solution.message}")
+    # The loss is convex, so a small gradient certifies the optimum even when the line search
+    # stops early ("ABNORMAL") in the last digits.
+    gradient_norm = float(np.max(np.abs(loss_and_grad(solution.x)[1])))
+    if gradient_norm > 1e-6 * max(1.0, float(counts.sum())):
+        raise RuntimeError(
+            f"L-BFGS did not reach the minimum of the behaviour-cloning loss (largest gradient "
+            f"entry {gradient_norm:.2g}): {solution.message}"
+        )
     theta = solution.x.reshape(d, n_actions)
     probabilities = _softmax(phi @ theta)
     acting = _greedy_rows(probabilities) if act == "greedy" else probabilities.copy()
