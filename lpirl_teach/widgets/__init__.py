@@ -1,0 +1,12 @@
+"""Widget explorers for the labs in ``notebooks/``: thin ipywidgets front ends.
+
+Each explorer is a class that owns its controls, its figure and its last good result, so two
+explorers in one notebook never interfere. ``explorer.update(**settings)`` is the whole API
+(the widgets call it, and so do the tests); ``explorer.widget`` builds the ipywidgets box
+(ipywidgets is imported only then), ``explorer.static()`` is the figure at the current
+settings, the static twin the book shows.
+"""
+
+from lpirl_teach.widgets.planning import PlanningExplorer, value_iteration_animation
+
+__all__ = ["PlanningExplorer", "value_iteration_animation"]

@@ -1,0 +1,337 @@
+"""What every explorer shares: controls, validation messages, the last good figure, rendering.
+
+An explorer owns its state (its settings, its last good result, its matplotlib figure, its
+widgets), so two explorers in one notebook never interfere: nothing here is module-level
+mutable state, and figures are :class:`matplotlib.figure.Figure` objects that pyplot does not
+track. ipywidgets is imported only when a widget is built, so the package imports without it
+and the explorers run headless (tests call :meth:`Explorer.update` directly).
+"""
+
+from __future__ import annotations
+
+import html
+import io
+import time
+from typing import Any, Callable, Mapping
+
+import numpy as np
+
+__all__ = ["Explorer", "grid_world_from", "check_int_range", "update_heat_map"]
+
+
+def check_int_range(name: str, value: object, low: int, high: int) -> int:
+    """Return ``value`` as an int after checking ``low <= value <= high``.
+
+    >>> check_int_range("n", 5, 1, 32)
+    5
+    >>> check_int_range("n", 0, 1, 32)
+    Traceback (most recent call last):
+    ...
+    ValueError: n must be an integer from 1 to 32, got 0
+    """
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
+        if isinstance(value, float) and value.is_integer():
+            value = int(value)
+        else:
+            raise TypeError(f"{name} must be an integer from {low} to {high}, got {value!r}")
+    if not low <= int(value) <= high:
+        raise ValueError(f"{name} must be an integer from {low} to {high}, got {value!r}")
+    return int(value)
+
+
+def grid_world_from(settings: Mapping[str, Any], *, max_n: int):
+    """A :class:`~lpirl_teach.envs.gridworld.GridWorld` from an explorer's settings.
+
+    The grid world's own validation gives the messages ("noise must be a probability in
+    [0, 1], got 1.5"); only the size cap is the explorer's (a live control must redraw fast).
+    """
+    from lpirl_teach.envs.gridworld import GridWorld
+
+    n = check_int_range("grid size n", settings["n"], 1, max_n)
+    goal = (settings["goal_row"], settings["goal_col"])
+    return GridWorld(n=n, noise=settings["noise"], gamma=settings["gamma"], goal=goal)
+
+
+def update_heat_map(ax, world, values, *, title: str) -> None:
+    """Put new per-state ``values`` into a heat map drawn by
+    :func:`lpirl_teach.plotting.grid.plot_values` on ``ax`` for the same ``world``: the image
+    data, its colour limits (the colour bar follows), the numbers written in the cells (when
+    there are any) and the title. Cheaper than drawing the panel again (no new ticks, text
+    objects or colour bar)."""
+    values = np.asarray(values, dtype=np.float64)
+    image = ax.images[0]
+    image.set_data(world.grid(values))
+    low, high = float(values.min()), float(values.max())
+    image.set_clim(low, high if high > low else low + 1e-12)
+    cells = [s for s in range(world.n_states) if world.coords(s) not in world.walls]
+    annotations = [t for t in ax.texts if t.get_text() != "G"]
+    if len(annotations) == len(cells):
+        dark_map = image.get_cmap().name in ("viridis", "magma", "inferno", "plasma", "cividis")
+        for text, s in zip(annotations, cells):
+            text.set_text(f"{values[s]:.2f}")
+            text.set_color("white" if dark_map and image.norm(values[s]) < 0.55 else "black")
+    ax.set_title(title)
+
+
+class Explorer:
+    """Base class: settings -> validated -> computed -> drawn, with a message on bad input.
+
+    Subclasses define ``DEFAULTS`` (the settings and their initial values), ``_compute``
+    (settings -> a result object, raising ``ValueError``/``TypeError`` with a readable message
+    on bad input) and ``_draw`` (result -> the figure), and may define ``_controls``
+    (the ipywidgets controls, keyed by setting name).
+
+    Attributes
+    ----------
+    settings : dict
+        The last settings that computed without error.
+    result : object
+        The result computed from ``settings`` (the figure shows it).
+    message : str
+        Empty after a good update; otherwise what was wrong with the rejected value.
+    figure : matplotlib.figure.Figure
+        The last good figure; a rejected update leaves it untouched.
+    """
+
+    DEFAULTS: dict[str, Any] = {}
+    #: Figure size in inches and the dpi of the PNG shown in the widget.
+    FIGSIZE: tuple[float, float] = (10.0, 4.0)
+    DPI: int = 72
+
+    def __init__(self, **settings: Any) -> None:
+        from matplotlib.backends.backend_agg import FigureCanvasAgg
+        from matplotlib.figure import Figure
+
+        unknown = set(settings) - set(self.DEFAULTS)
+        if unknown:
+            raise TypeError(
+                f"{type(self).__name__} got unknown settings {sorted(unknown)}; "
+                f"the settings are {sorted(self.DEFAULTS)}"
+            )
+        self.figure = Figure(figsize=self.FIGSIZE, dpi=self.DPI, layout="constrained")
+        FigureCanvasAgg(self.figure)
+        self.message = ""
+        self.settings: dict[str, Any] = {}
+        self.result: Any = None
+        self.last_update_seconds = 0.0
+        self._widgets: dict[str, Any] | None = None
+        self._syncing = False
+        self._layout_pending = False
+        self._background = None
+        #: Axes painted whole on every frame (their ticks change with the data).
+        self._whole_axes: list = []
+        initial = {**self.DEFAULTS, **settings}
+        self.result = self._compute(initial)  # bad initial settings raise: a programming error
+        self.settings = initial
+        self._redraw(self.result)
+
+    # --- the headless API ---------------------------------------------------------------
+    def update(self, **values: Any) -> bool:
+        """Apply new settings; redraw if they are valid, else keep the last good figure.
+
+        Returns True when the settings were accepted. On a rejected value, :attr:`message`
+        says what was wrong, and :attr:`settings`, :attr:`result` and :attr:`figure` keep
+        their last good state.
+        """
+        start = time.perf_counter()
+        unknown = set(values) - set(self.DEFAULTS)
+        if unknown:
+            raise TypeError(f"unknown settings {sorted(unknown)}; the settings are {sorted(self.DEFAULTS)}")
+        candidate = self._adjust({**self.settings, **values}, values)
+        try:
+            result = self._compute(candidate)
+        except (ValueError, TypeError, ArithmeticError, RuntimeError) as exc:
+            self.message = str(exc)
+            self._show_message()
+            self.last_update_seconds = time.perf_counter() - start
+            return False
+        self.settings, self.result, self.message = candidate, result, ""
+        self._redraw(result)
+        self._refresh()
+        self.last_update_seconds = time.perf_counter() - start
+        return True
+
+    def png(self) -> bytes:
+        """The current figure as PNG bytes.
+
+        After a full redraw the figure is laid out once (constrained layout), then frozen, and
+        a background without the data (images, texts, arrows, bars, lines, colour bars) is
+        kept; later frames paint only the data over that background. Tick labels, frames and
+        axis labels, which dominate matplotlib's drawing time, are drawn once per layout.
+        """
+        from PIL import Image
+
+        canvas = self.figure.canvas
+        if self._background is None:
+            canvas.draw()  # lays the figure out (constrained) with every artist visible
+            if self._layout_pending:
+                self.figure.set_layout_engine("none")
+                self._layout_pending = False
+            dynamic = self._dynamic_artists()
+            for artist in dynamic:
+                artist.set_visible(False)
+            canvas.draw()
+            self._background = canvas.copy_from_bbox(self.figure.bbox)
+            for artist in dynamic:
+                artist.set_visible(True)
+        canvas.restore_region(self._background)
+        for artist in self._dynamic_artists():
+            self.figure.draw_artist(artist)
+        buffer = io.BytesIO()
+        Image.fromarray(np.asarray(canvas.buffer_rgba())).save(buffer, format="png", compress_level=1)
+        return buffer.getvalue()
+
+    def _dynamic_artists(self) -> list:
+        """The artists painted on every frame, in drawing order (see :meth:`png`)."""
+        from matplotlib.collections import Collection
+        from matplotlib.image import AxesImage
+        from matplotlib.lines import Line2D
+        from matplotlib.patches import Patch
+        from matplotlib.spines import Spine
+        from matplotlib.text import Text
+
+        out = []
+        for ax in self.figure.axes:
+            if getattr(ax, "_colorbar", None) is not None or getattr(ax, "name", "") == "3d" or ax in self._whole_axes:
+                out.append(ax)  # colour bars' ticks follow the data; 3-D axes move with it
+                continue
+            kinds = (AxesImage, Text, Collection, Patch, Line2D)
+            children = [c for c in ax.get_children()
+                        if isinstance(c, kinds) and c is not ax.patch and not isinstance(c, Spine)]
+            # Grid lines are painted again above a new heat map, as in a full draw.
+            for axis in (ax.xaxis, ax.yaxis):
+                children += [t.gridline for t in axis._update_ticks() if t.gridline.get_visible()]
+            out += sorted((c for c in children if c.get_visible()), key=lambda c: c.get_zorder())
+        return out
+
+    def _redraw(self, result: Any) -> None:
+        """Update the figure's artists in place when possible, else draw it afresh."""
+        if self._update_artists(result):
+            return
+        self.figure.clear()
+        self.figure.set_layout_engine("constrained")
+        self._layout_pending = True
+        self._background = None
+        self._whole_axes = []
+        self._draw(result)
+
+    def static(self):
+        """The figure at the current settings as an IPython image: the static twin of the widget."""
+        from IPython.display import Image
+
+        return Image(data=self.png(), format="png")
+
+    def summary(self) -> str:
+        """A few lines of plain text describing the current result (rounded numbers)."""
+        return ""
+
+    # --- hooks for subclasses -----------------------------------------------------------
+    def _adjust(self, candidate: dict[str, Any], changed: Mapping[str, Any]) -> dict[str, Any]:
+        """Settings that follow others (e.g. the goal corner when the grid grows)."""
+        return candidate
+
+    def _compute(self, settings: Mapping[str, Any]) -> Any:
+        raise NotImplementedError
+
+    def _draw(self, result: Any) -> None:
+        """Draw ``result`` on the (cleared) figure."""
+        raise NotImplementedError
+
+    def _update_artists(self, result: Any) -> bool:
+        """Update the existing artists for ``result``; False when a full redraw is needed."""
+        return False
+
+    def _controls(self, widgets) -> dict[str, Any]:
+        return {}
+
+    def _extra_widgets(self, widgets, controls: dict[str, Any]) -> list:
+        """Buttons, progress bars and the like shown under the controls."""
+        return []
+
+    def _control_value(self, name: str) -> Any:
+        """The value a control shows for the accepted settings."""
+        return self.settings[name]
+
+    # --- the ipywidgets front end -------------------------------------------------------
+    @property
+    def widget(self):
+        """The ipywidgets box: controls, the message line, the summary and the figure."""
+        if self._widgets is None:
+            self._build_widgets()
+        return self._widgets["box"]
+
+    def show(self) -> None:
+        """Display the live widget (needs a running kernel to react)."""
+        from IPython.display import display
+
+        display(self.widget)
+
+    @property
+    def controls(self) -> dict[str, Any]:
+        """The control widgets, keyed by setting name (built on first use)."""
+        if self._widgets is None:
+            self._build_widgets()
+        return self._widgets["controls"]
+
+    def _build_widgets(self) -> None:
+        import ipywidgets as widgets
+
+        controls = self._controls(widgets)
+        for name, control in controls.items():
+            control.observe(self._on_change(name), names="value")
+        message = widgets.HTML(layout=widgets.Layout(min_height="1.5em"))
+        summary = widgets.HTML()
+        image = widgets.Image(format="png")
+        rows = [widgets.HBox(list(controls.values())[i : i + 3]) for i in range(0, len(controls), 3)]
+        box = widgets.VBox([*rows, *self._extra_widgets(widgets, controls), message, summary, image])
+        self._widgets = {"controls": controls, "message": message, "summary": summary, "image": image, "box": box}
+        self._refresh()
+
+    def _on_change(self, name: str) -> Callable[[dict], None]:
+        def handler(change: dict) -> None:
+            if not self._syncing:
+                self.update(**{name: change["new"]})
+
+        return handler
+
+    def _show_message(self) -> None:
+        if self._widgets is not None:
+            text = html.escape(self.message)
+            self._widgets["message"].value = f"<span style='color:#b00020'><b>Not applied:</b> {text}</span>"
+
+    def _refresh(self) -> None:
+        """Push the accepted settings, the summary and the new figure to the widgets."""
+        if self._widgets is None:
+            return
+        self._syncing = True
+        try:
+            for name, control in self._widgets["controls"].items():
+                value = self._control_value(name)
+                if control.value != value:
+                    control.value = value
+        finally:
+            self._syncing = False
+        self._widgets["message"].value = ""
+        self._widgets["summary"].value = "<pre>" + html.escape(self.summary()) + "</pre>"
+        self._widgets["image"].value = self.png()
+
+
+def layout_key(world) -> tuple:
+    """What fixes the drawing of a grid world's panels (not its noise or discount)."""
+    return (world.n, world.goal, world.walls)
+
+
+def clear_data(ax) -> None:
+    """Remove the data artists of ``ax`` (arrows, patches, texts other than titles, lines),
+    keeping its frame, ticks and labels, so that a plotting function can draw on it again."""
+    from matplotlib.collections import Collection
+    from matplotlib.lines import Line2D
+    from matplotlib.patches import Patch
+    from matplotlib.text import Text
+
+    titles = {ax.title, getattr(ax, "_left_title", None), getattr(ax, "_right_title", None)}
+    for child in list(ax.get_children()):
+        if child is ax.patch or child in titles:
+            continue
+        if isinstance(child, (Collection, Line2D, Text)) or (isinstance(child, Patch) and child.get_gid()):
+            child.remove()
