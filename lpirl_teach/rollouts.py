@@ -17,7 +17,13 @@ from numpy.typing import ArrayLike, NDArray
 
 from lpirl_teach.mdp import FiniteMDP
 
-__all__ = ["Trajectories", "discounted_sums", "sample_stochastic_trajectories", "sample_trajectories"]
+__all__ = [
+    "Trajectories",
+    "discounted_sums",
+    "monte_carlo_feature_sums",
+    "sample_stochastic_trajectories",
+    "sample_trajectories",
+]
 
 
 @dataclass(frozen=True)
@@ -188,3 +194,79 @@ def sample_stochastic_trajectories(
             rows[pick] = block.toarray() if hasattr(block, "toarray") else block
         states[:, t + 1] = _sample_rows(rows, rng)
     return Trajectories(states=states, actions=actions)
+
+
+# --- Monte Carlo for continuous simulators (paper section 5) ---------------------------------
+
+
+def monte_carlo_feature_sums(
+    simulator,
+    policy,
+    features,
+    n_trajectories: int,
+    horizon: int,
+    *,
+    seed: int | np.random.Generator | None = None,
+    starts: ArrayLike | None = None,
+    gamma: float | None = None,
+) -> NDArray[np.float64]:
+    """The discounted feature sum sum_{t<H} gamma^t phi(s_t) of each of m simulated rollouts.
+
+    The Monte Carlo estimate of section 5 of Ng & Russell (2000), eq. (mc-values) in
+    ``book/06_irl_trajectories.md``: V_hat_i^pi(s0) is the mean over rollouts of
+    phi_i(s_0) + gamma phi_i(s_1) + ... + gamma^{H-1} phi_i(s_{H-1}), with s_0 ~ D and
+    s_{t+1} drawn from the simulator's dynamics after a_t = pi(s_t). The features are
+    accumulated step by step, so no (m, H, d) array is formed.
+
+    Parameters
+    ----------
+    simulator : object
+        Has ``step(states, actions, rng) -> states`` and ``sample_states(n, rng)`` (D), and a
+        ``gamma`` used unless ``gamma`` is given (the same gamma as the MDP's, always).
+    policy : callable
+        ``policy(states) -> actions``, vectorised over an (m, k) array of states.
+    features : callable
+        ``features(states) -> (m, d)`` array of phi(s).
+    n_trajectories, horizon : int
+        m >= 1 rollouts of H >= 1 steps (H states s_0 .. s_{H-1} are counted).
+    seed : int or Generator, optional
+    starts : array_like, shape (m, k), optional
+        Start states; drawn from ``simulator.sample_states`` when omitted.
+    gamma : float, optional
+
+    Returns
+    -------
+    sums : ndarray, shape (m, d)
+        Average over axis 0 to estimate V_hat^pi(s0).
+
+    Examples
+    --------
+    A world where nothing moves: the sum is phi(s0) (1 + gamma + ... + gamma^{H-1}).
+
+    >>> class Still:
+    ...     gamma = 0.5
+    ...     def step(self, s, a, rng): return s
+    ...     def sample_states(self, n, rng): return np.ones((n, 1))
+    >>> monte_carlo_feature_sums(Still(), lambda s: np.zeros(len(s), int), lambda s: s, 2, 3)
+    array([[1.75],
+           [1.75]])
+    """
+    from lpirl_teach.mdp import check_gamma
+
+    for name, value in (("n_trajectories", n_trajectories), ("horizon", horizon)):
+        if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
+            raise ValueError(f"{name} must be an integer >= 1, got {value!r}")
+    g = check_gamma(simulator.gamma if gamma is None else gamma)
+    rng = np.random.default_rng(seed)
+    s = simulator.sample_states(n_trajectories, rng) if starts is None else np.asarray(starts, dtype=np.float64)
+    if s.shape[0] != n_trajectories:
+        raise ValueError(f"starts must hold n_trajectories={n_trajectories} states, got {s.shape[0]}")
+    total = None
+    weight = 1.0
+    for t in range(horizon):
+        phi = np.asarray(features(s), dtype=np.float64)
+        total = weight * phi if total is None else total + weight * phi
+        weight *= g
+        if t + 1 < horizon:
+            s = simulator.step(s, np.asarray(policy(s)), rng)
+    return total

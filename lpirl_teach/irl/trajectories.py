@@ -1,0 +1,280 @@
+"""IRL from sampled trajectories (Ng & Russell 2000, section 5; the lecture's algorithm 3).
+
+Only rollouts of the expert are available, not its whole policy, and no model is needed to
+estimate values: for a policy pi and the reward R = theta . phi, the value from a fictitious start
+state s0 ~ D is estimated by m Monte Carlo rollouts (eq. (mc-values) in
+``book/06_irl_trajectories.md``),
+
+    V_hat_i^pi(s0) = (1/m) sum_rollouts sum_{t=0}^{H-1} gamma^t phi_i(s_t),
+    V_hat^pi(s0)   = theta . V_hat_.^pi(s0),
+
+with the MDP's own gamma. Starting from the expert pi* and one random policy pi_1, iteration k
+solves (eq. (lp-irl-trajectories))
+
+    maximise   sum_{i=1..k} p( V_hat^{pi*}(s0) - V_hat^{pi_i}(s0) )   subject to |theta_j| <= 1,
+
+with p the penalty of the large-state chapter, and adds pi_{k+1}, an optimal policy for the
+reward theta . phi, computed by planning (here policy iteration on a discretisation of the
+world). Each new policy is evaluated from its own fresh rollouts.
+
+The quality measures of the paper's Figure 5 are computed on the discretised model: the
+fraction of cells where the new policy's action is not among the true optimal actions (ties
+allowed, via :func:`~lpirl_teach.planning.optimal_actions`), and the value of the new policy
+under the TRUE reward, averaged over start cells (D uniform), by exact policy evaluation on the
+discretised model rather than by Monte Carlo.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from lpirl_teach.irl.large import check_penalty_slope, solve_penalised_lp
+from lpirl_teach.planning import optimal_actions, policy_evaluation, policy_iteration
+from lpirl_teach.rollouts import monte_carlo_feature_sums
+
+__all__ = [
+    "TrajectoryIRLIteration",
+    "TrajectoryIRLResult",
+    "irl_from_trajectories",
+    "lp_irl_trajectories",
+]
+
+
+def lp_irl_trajectories(
+    expert_values: ArrayLike, policy_values: ArrayLike, *, penalty_slope: float = 2.0
+) -> tuple[NDArray[np.float64], float]:
+    """Solve eq. (lp-irl-trajectories): max_theta sum_i p(theta . (V_hat* - V_hat_i)), |theta| <= 1.
+
+    Ng & Russell (2000), section 5. HiGHS through ``scipy.optimize.linprog``.
+
+    Parameters
+    ----------
+    expert_values : array_like, shape (d,)
+        V_hat_.^{pi*}(s0), the expert's Monte Carlo basis values.
+    policy_values : array_like, shape (k, d)
+        V_hat_.^{pi_i}(s0) of the k candidate policies found so far.
+    penalty_slope : float
+        The slope of p below 0, >= 1 (the paper: 2).
+
+    Returns
+    -------
+    theta : ndarray, shape (d,)
+    objective : float
+        sum_i p(theta . (V_hat* - V_hat_i)).
+
+    Examples
+    --------
+    The expert collects more of feature 0 and less of feature 1 than the one candidate:
+
+    >>> theta, obj = lp_irl_trajectories([2.0, 1.0], [[1.0, 3.0]])
+    >>> np.round(theta, 6) + 0.0, round(obj, 6)
+    (array([ 1., -1.]), 3.0)
+    """
+    v_star = np.asarray(expert_values, dtype=np.float64)
+    V = np.asarray(policy_values, dtype=np.float64)
+    if v_star.ndim != 1:
+        raise ValueError(f"expert_values must have shape (d,), got shape {v_star.shape}")
+    if V.ndim != 2 or V.shape[1] != v_star.shape[0] or V.shape[0] == 0:
+        raise ValueError(
+            f"policy_values must have shape (k, {v_star.shape[0]}) with k >= 1 (one row per "
+            f"candidate policy), got shape {V.shape}"
+        )
+    theta, objective, _, _ = solve_penalised_lp(
+        v_star[None, :] - V, np.arange(V.shape[0]), penalty_slope=penalty_slope
+    )
+    return theta, objective
+
+
+@dataclass(frozen=True)
+class TrajectoryIRLIteration:
+    """One iteration k of the trajectory algorithm.
+
+    Attributes
+    ----------
+    iteration : int
+        k = 1, 2, ... (the LP at k compares the expert with k candidate policies).
+    theta : ndarray, shape (d,)
+        The LP's answer.
+    objective : float
+    policy : ndarray of int, shape (S,)
+        pi_{k+1}, optimal on the discretised model for the reward theta . phi.
+    disagreement : float
+        The fraction of cells where ``policy`` takes an action that is not optimal under the
+        true reward.
+    true_value : float
+        The value of ``policy`` under the true reward, averaged over start cells (s0 ~ D).
+    seconds : float
+        Wall time of the iteration (LP, planning, rollouts).
+    """
+
+    iteration: int
+    theta: NDArray[np.float64]
+    objective: float
+    policy: NDArray[np.int_]
+    disagreement: float
+    true_value: float
+    seconds: float
+
+
+@dataclass(frozen=True)
+class TrajectoryIRLResult:
+    """The history of a run of :func:`irl_from_trajectories`.
+
+    Attributes
+    ----------
+    history : tuple of TrajectoryIRLIteration
+    expert_values : ndarray, shape (d,)
+        V_hat_.^{pi*}(s0).
+    policy_values : ndarray, shape (K + 1, d)
+        V_hat_.^{pi_i}(s0) of every candidate, the random pi_1 first.
+    expert_policy : ndarray of int, shape (S,)
+    optimal_value : float
+        The true optimal value averaged over start cells (the level the curve should reach).
+    random_value : float
+        The same for the random first policy.
+    random_disagreement : float
+        The fraction of cells where the random first policy is not optimal.
+    """
+
+    history: tuple
+    expert_values: NDArray[np.float64]
+    policy_values: NDArray[np.float64]
+    expert_policy: NDArray[np.int_]
+    optimal_value: float
+    random_value: float
+    random_disagreement: float
+
+    @property
+    def theta(self) -> NDArray[np.float64]:
+        """The last iteration's theta."""
+        return self.history[-1].theta
+
+    @property
+    def disagreements(self) -> NDArray[np.float64]:
+        return np.array([h.disagreement for h in self.history])
+
+    @property
+    def true_values(self) -> NDArray[np.float64]:
+        return np.array([h.true_value for h in self.history])
+
+    def curves(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """(disagreement, true value) of pi_1, pi_2, ..., pi_{K+1}: the random start first.
+
+        This is how we read the paper's Figure 5, whose first point (disagreement about 0.76,
+        value about 0.4) is the level of a random policy.
+        """
+        return (
+            np.concatenate([[self.random_disagreement], self.disagreements]),
+            np.concatenate([[self.random_value], self.true_values]),
+        )
+
+
+def irl_from_trajectories(
+    world,
+    basis,
+    *,
+    n_iterations: int = 15,
+    n_trajectories: int = 5000,
+    horizon: int = 30,
+    n_grid: int = 50,
+    penalty_slope: float = 2.0,
+    seed: int | None = None,
+    progress: bool = False,
+) -> TrajectoryIRLResult:
+    """Run the trajectory algorithm of Ng & Russell (2000), section 5, on a simulator.
+
+    The expert is the optimal policy of the discretised model under the true reward (its
+    trajectories are all the algorithm sees of it); pi_1 picks a uniformly random action in
+    each cell. See the module docstring for the equations.
+
+    Parameters
+    ----------
+    world : ContinuousGridWorld or similar
+        Has ``step``, ``sample_states``, ``gamma`` and ``discretise(n)``, whose model has
+        ``mdp(reward)``, ``points``, ``policy_function(policy)``.
+    basis : callable
+        ``basis(states) -> (n, d)``, e.g. :class:`~lpirl_teach.features.RBFBasis`.
+    n_iterations : int
+        K, the number of LPs solved (the paper's Figure 5 shows about 15).
+    n_trajectories, horizon : int
+        m rollouts of H steps for each policy (the paper: 5000 of 30).
+    n_grid : int
+        The discretisation used for planning and for the quality measures (the paper: 50).
+    penalty_slope : float
+    seed : int, optional
+        Makes the run reproducible (rollouts and the random first policy).
+    progress : bool
+        Show a progress bar with the disagreement per iteration.
+
+    Returns
+    -------
+    TrajectoryIRLResult
+
+    Examples
+    --------
+    >>> from lpirl_teach.envs.continuous_grid import ContinuousGridWorld
+    >>> from lpirl_teach.features import RBFBasis
+    >>> run = irl_from_trajectories(ContinuousGridWorld(), RBFBasis.grid_2d((0, 0), (1, 1), (5, 5)),
+    ...                             n_iterations=2, n_trajectories=200, horizon=20, n_grid=10, seed=0)
+    >>> len(run.history), run.theta.shape
+    (2, (25,))
+    >>> bool(np.all(np.abs(run.theta) <= 1))
+    True
+    """
+    from tqdm import tqdm
+
+    if isinstance(n_iterations, bool) or not isinstance(n_iterations, (int, np.integer)) or n_iterations < 1:
+        raise ValueError(f"n_iterations must be an integer >= 1, got {n_iterations!r}")
+    slope = check_penalty_slope(penalty_slope)
+    rng = np.random.default_rng(seed)
+    model = world.discretise(n_grid)
+    mdp = model.mdp()
+    phi_cells = basis(model.points)
+    expert = policy_iteration(mdp).policy
+    V_opt = policy_evaluation(mdp, expert)
+    true_mask = optimal_actions(mdp, V_opt)
+    cells = np.arange(mdp.n_states)
+
+    def rollout_values(policy: NDArray[np.int_]) -> NDArray[np.float64]:
+        sums = monte_carlo_feature_sums(
+            world, model.policy_function(policy), basis, n_trajectories, horizon, seed=rng
+        )
+        return sums.mean(axis=0)
+
+    expert_values = rollout_values(expert)
+    random_policy = rng.integers(0, mdp.n_actions, size=mdp.n_states)
+    values = [rollout_values(random_policy)]
+    previous = random_policy
+    history = []
+    bar = tqdm(range(1, n_iterations + 1), desc="IRL from trajectories", disable=not progress)
+    for k in bar:
+        start = time.perf_counter()
+        theta, objective = lp_irl_trajectories(expert_values, np.array(values), penalty_slope=slope)
+        # Warm-started from the last candidate: fewer improvement steps, same optimum.
+        policy = policy_iteration(mdp, R=phi_cells @ theta, policy0=previous).policy
+        previous = policy
+        disagreement = float(np.mean(~true_mask[cells, policy]))
+        true_value = float(np.mean(policy_evaluation(mdp, policy)))
+        if k < n_iterations:          # the last policy's rollouts would feed no further LP
+            values.append(rollout_values(policy))
+        history.append(
+            TrajectoryIRLIteration(
+                iteration=k, theta=theta, objective=objective, policy=policy,
+                disagreement=disagreement, true_value=true_value,
+                seconds=time.perf_counter() - start,
+            )
+        )
+        bar.set_postfix(disagreement=f"{disagreement:.3f}", value=f"{true_value:.3f}")
+    return TrajectoryIRLResult(
+        history=tuple(history),
+        expert_values=expert_values,
+        policy_values=np.array(values),
+        expert_policy=expert,
+        optimal_value=float(np.mean(V_opt)),
+        random_value=float(np.mean(policy_evaluation(mdp, random_policy))),
+        random_disagreement=float(np.mean(~true_mask[cells, random_policy])),
+    )
