@@ -1,0 +1,324 @@
+"""The book: it builds with zero warnings, a raising page fails it, and it renders offline.
+
+One session-scoped build of the whole book (``jupyter-book build --all . -W --keep-going``) into
+a temporary folder; then every page is opened in headless Chromium inside a network namespace
+with no network at all (``unshare -n``), driven over the DevTools protocol on a pipe (no port,
+no extra package). For every page: each math element holds typeset MathJax output and no TeX
+error, no raw TeX is left in the prose, every image loaded, no request left the machine, no
+local file failed to load, and no displayed equation is wider than the text column.
+Screenshots of every page are kept in the temporary folder (printed at the end) for a look.
+
+Chromium is Debian's ``chromium``; ``scripts/test.sh`` installs it where it is missing.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+VENV_BIN = Path(sys.executable).parent
+BUILD_TIMEOUT = 900          # the whole book must build in under 10 minutes
+PAGE_TIMEOUT = 30.0          # seconds for one page to load and typeset
+VIEWPORT = (1280, 900)
+
+
+def _jupyter_book() -> str:
+    exe = VENV_BIN / "jupyter-book"
+    return str(exe) if exe.exists() else shutil.which("jupyter-book") or "jupyter-book"
+
+
+def _build(source: Path, output: Path) -> subprocess.CompletedProcess:
+    env = {**os.environ, "MPLBACKEND": "Agg", "PYDEVD_DISABLE_FILE_VALIDATION": "1"}
+    return subprocess.run(
+        [_jupyter_book(), "build", "--all", str(source), "-W", "--keep-going", "--path-output", str(output)],
+        capture_output=True,
+        text=True,
+        timeout=BUILD_TIMEOUT,
+        env=env,
+    )
+
+
+@pytest.fixture(scope="session")
+def built_book(tmp_path_factory) -> Path:
+    """The HTML folder of a fresh ``--all -W --keep-going`` build; fails with the build log."""
+    out = tmp_path_factory.mktemp("book")
+    start = time.perf_counter()
+    proc = _build(ROOT, out)
+    seconds = time.perf_counter() - start
+    log = proc.stdout[-12000:] + "\n" + proc.stderr[-6000:]
+    if proc.returncode != 0:
+        pytest.fail(f"jupyter-book build failed (exit {proc.returncode}) after {seconds:.0f} s:\n{log}")
+    print(f"\n[book] built in {seconds:.0f} s into {out}")
+    html = out / "_build" / "html"
+    assert (html / "index.html").is_file(), log
+    return html
+
+
+def _pages(html: Path) -> list[Path]:
+    """Every content page of the book (chapters, notebooks), not Sphinx's index/search pages."""
+    skip = {"genindex.html", "search.html", "py-modindex.html", "index.html"}
+    pages = [p for p in sorted(html.rglob("*.html")) if p.name not in skip]
+    return [p for p in pages if not any(part.startswith("_") for part in p.relative_to(html).parts)]
+
+
+# --------------------------------------------------------------------------- the build itself
+def test_book_builds_with_local_mathjax_and_no_cdn(built_book: Path) -> None:
+    pages = _pages(built_book)
+    toc_files = [
+        line.split("file:", 1)[1].strip()
+        for line in (ROOT / "_toc.yml").read_text().splitlines()
+        if "file:" in line
+    ]
+    root_file = next(line.split(":", 1)[1].strip() for line in (ROOT / "_toc.yml").read_text().splitlines() if line.startswith("root:"))
+    for entry in [root_file, *toc_files]:
+        assert (built_book / f"{Path(entry).with_suffix('')}.html").is_file(), f"{entry} of _toc.yml was not built"
+    assert (built_book / "mathjax" / "tex-chtml.js").is_file()
+    assert (built_book / "mathjax" / "output" / "chtml" / "fonts" / "woff-v2" / "MathJax_Main-Regular.woff").is_file()
+    for page in pages:
+        text = page.read_text(encoding="utf-8")
+        for tag in ("<script", "<link"):
+            for chunk in text.split(tag)[1:]:
+                head = chunk.split(">", 1)[0]
+                assert "src=\"http" not in head and "href=\"http" not in head and "src=\"//" not in head, (
+                    f"{page.relative_to(built_book)} loads an asset from the network: {tag}{head}>"
+                )
+        if 'class="math' in text:
+            assert "mathjax/tex-chtml.js" in text, f"{page.name} has math but no local MathJax"
+
+
+def test_each_page_has_a_source_download_button(built_book: Path) -> None:
+    for page in _pages(built_book):
+        text = page.read_text(encoding="utf-8")
+        assert "_sources/" in text and "btn-download-source-button" in text, (
+            f"{page.relative_to(built_book)} has no download button for its source"
+        )
+
+
+def test_a_page_that_raises_fails_the_build(tmp_path: Path) -> None:
+    """The book's own configuration turns an exception in a page's code into a failed build."""
+    book = tmp_path / "src"
+    (book / "book").mkdir(parents=True)
+    config = (ROOT / "_config.yml").read_text()
+    (book / "_config.yml").write_text(config.replace("lpirl_book: book/_ext", f"lpirl_book: {ROOT / 'book' / '_ext'}"))
+    (book / "_toc.yml").write_text("format: jb-book\nroot: book/page\n")
+    shutil.copy(ROOT / "book" / "references.bib", book / "book" / "references.bib")
+    header = (ROOT / "book" / "08_references.md").read_text().split("---", 2)
+    (book / "book" / "page.md").write_text(
+        "---" + header[1] + "---\n\n# A page\n\nMath $x^2$.\n\n"
+        "```{code-cell} ipython3\nraise ValueError('page code raised')\n```\n"
+    )
+    proc = _build(book, tmp_path / "out")
+    log = proc.stdout + proc.stderr
+    assert proc.returncode != 0, f"a raising page did not fail the build:\n{log[-4000:]}"
+    assert "page code raised" in log or "ValueError" in log, log[-4000:]
+
+
+# --------------------------------------------------------------------------- the browser
+class Chromium:
+    """Headless Chromium driven over the DevTools protocol on a pipe (fds 3 and 4)."""
+
+    def __init__(self, profile: Path, offline_prefix: list[str]):
+        exe = shutil.which("chromium") or shutil.which("chromium-browser")
+        if exe is None:
+            pytest.fail("Debian's chromium is not installed: run `bash scripts/test.sh` (it installs it) "
+                        "or `apt-get install -y chromium`")
+        to_browser_r, self._to_browser = os.pipe()
+        self._from_browser, from_browser_w = os.pipe()
+        args = [
+            *offline_prefix, exe, "--headless", "--no-sandbox", "--disable-gpu",
+            "--disable-background-networking", "--disable-component-update", "--disable-sync",
+            "--no-first-run", "--disable-dev-shm-usage", "--hide-scrollbars",
+            f"--user-data-dir={profile}", "--remote-debugging-pipe", "about:blank",
+        ]
+
+        def child_fds() -> None:
+            os.dup2(to_browser_r, 3)
+            os.dup2(from_browser_w, 4)
+
+        self.proc = subprocess.Popen(
+            args, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+            preexec_fn=child_fds, pass_fds=(to_browser_r, from_browser_w),
+        )
+        os.close(to_browser_r)
+        os.close(from_browser_w)
+        self._buffer = b""
+        self._next_id = 0
+        self.events: list[dict] = []
+        targets = self.call("Target.getTargets")["targetInfos"]
+        page = next(t for t in targets if t["type"] == "page")
+        self.session = self.call("Target.attachToTarget", targetId=page["targetId"], flatten=True)["sessionId"]
+        for domain in ("Page", "Network", "Runtime"):
+            self.call(f"{domain}.enable", session=True)
+        width, height = VIEWPORT
+        self.call("Emulation.setDeviceMetricsOverride", session=True, width=width, height=height,
+                  deviceScaleFactor=1, mobile=False)
+
+    def _read_message(self, deadline: float) -> dict:
+        import select
+
+        while b"\0" not in self._buffer:
+            left = deadline - time.monotonic()
+            if left <= 0:
+                raise TimeoutError("Chromium did not answer in time")
+            ready, _, _ = select.select([self._from_browser], [], [], left)
+            if ready:
+                chunk = os.read(self._from_browser, 1 << 20)
+                if not chunk:
+                    raise RuntimeError("Chromium closed the DevTools pipe")
+                self._buffer += chunk
+        raw, self._buffer = self._buffer.split(b"\0", 1)
+        return json.loads(raw)
+
+    def call(self, method: str, session: bool = False, timeout: float = PAGE_TIMEOUT, **params) -> dict:
+        self._next_id += 1
+        message = {"id": self._next_id, "method": method, "params": params}
+        if session:
+            message["sessionId"] = self.session
+        os.write(self._to_browser, json.dumps(message).encode() + b"\0")
+        deadline = time.monotonic() + timeout
+        while True:
+            reply = self._read_message(deadline)
+            if reply.get("id") == self._next_id:
+                if "error" in reply:
+                    raise RuntimeError(f"{method}: {reply['error']}")
+                return reply.get("result", {})
+            self.events.append(reply)
+
+    def wait_for(self, method: str, timeout: float = PAGE_TIMEOUT) -> dict:
+        deadline = time.monotonic() + timeout
+        for i, event in enumerate(self.events):
+            if event.get("method") == method:
+                return self.events.pop(i)
+        while True:
+            event = self._read_message(deadline)
+            if event.get("method") == method:
+                return event
+            self.events.append(event)
+
+    def close(self) -> None:
+        try:
+            self.call("Browser.close", timeout=5)
+        except Exception:
+            pass
+        try:
+            self.proc.wait(timeout=10)
+        except subprocess.TimeoutExpired:
+            self.proc.kill()
+        os.close(self._to_browser)
+        os.close(self._from_browser)
+
+
+def _offline_prefix() -> list[str]:
+    """A command prefix that runs a program in a new network namespace (loopback only, down)."""
+    unshare = shutil.which("unshare")
+    if unshare is None:
+        pytest.fail("`unshare` (util-linux) is needed to run the browser with no network")
+    for prefix in ([unshare, "-n"], [unshare, "-r", "-n"]):
+        if subprocess.run([*prefix, "true"], capture_output=True).returncode == 0:
+            return prefix
+    pytest.fail("cannot create a network namespace (`unshare -n` needs root, `unshare -rn` user namespaces)")
+
+
+# The checks run in the page once it loaded and MathJax finished typesetting.
+_PAGE_CHECKS = r"""
+(async () => {
+  if (window.MathJax && MathJax.startup && MathJax.startup.promise) { await MathJax.startup.promise; }
+  await new Promise(r => setTimeout(r, 200));
+  const math = [...document.querySelectorAll('.math')];
+  const untypeset = math.filter(m => !m.querySelector('mjx-container')).map(m => m.textContent.slice(0, 80));
+  const texErrors = [...document.querySelectorAll('mjx-merror, mjx-container [data-mjx-error]')]
+      .map(e => (e.getAttribute('data-mjx-error') || e.textContent).slice(0, 120));
+  const article = document.querySelector('article') || document.body;
+  const prose = article.cloneNode(true);
+  prose.querySelectorAll('pre, code, mjx-container, .highlight, script, style, .cell_output').forEach(e => e.remove());
+  const text = prose.innerText;
+  const rawTex = ['$$', '\\begin{', '\\(', '\\[', '\\frac', '\\sum_'].filter(s => text.includes(s));
+  const images = [...document.images].map(i => ({src: i.getAttribute('src'), ok: i.complete && i.naturalWidth > 0}));
+  const column = (document.querySelector('article') || document.body).getBoundingClientRect().width;
+  const wide = [...document.querySelectorAll('div.math mjx-container')]
+      .map(c => ({w: (c.firstElementChild || c).getBoundingClientRect().width, tex: c.parentElement.getAttribute('data-tex') || ''}))
+      .filter(c => c.w > column + 2).map(c => Math.round(c.w));
+  const unresolved = [...article.querySelectorAll('code.xref')].filter(c => !c.closest('a'))
+      .map(c => c.textContent).filter(t => t.startsWith('lpirl_teach'));
+  return JSON.stringify({nMath: math.length, untypeset, texErrors, rawTex, images, wide, column, unresolved,
+                         title: document.title, height: document.documentElement.scrollHeight});
+})()
+"""
+
+
+@pytest.fixture(scope="session")
+def rendered_pages(built_book: Path, tmp_path_factory) -> dict[str, dict]:
+    """Open every page offline in Chromium; returns the per-page findings (screenshots saved)."""
+    shots = Path(tempfile.mkdtemp(prefix="lpirl-book-screenshots-"))
+    browser = Chromium(tmp_path_factory.mktemp("chromium-profile"), _offline_prefix())
+    findings: dict[str, dict] = {}
+    try:
+        for page in _pages(built_book):
+            name = page.relative_to(built_book).as_posix()
+            browser.events.clear()
+            browser.call("Page.navigate", session=True, url=page.as_uri())
+            browser.wait_for("Page.loadEventFired")
+            result = browser.call("Runtime.evaluate", session=True, expression=_PAGE_CHECKS,
+                                  awaitPromise=True, returnByValue=True)
+            if "exceptionDetails" in result:
+                raise AssertionError(f"{name}: the page checks raised {result['exceptionDetails']}")
+            found = json.loads(result["result"]["value"])
+            requests, failures = [], []
+            for event in browser.events:
+                params = event.get("params", {})
+                if event.get("method") == "Network.requestWillBeSent":
+                    requests.append(params["request"]["url"])
+                elif event.get("method") == "Network.loadingFailed" and not params.get("canceled"):
+                    failures.append(params.get("errorText", "") + " " + params.get("requestId", ""))
+            found["remote"] = [u for u in requests if not u.startswith(("file://", "data:", "about:", "blob:"))]
+            found["failed"] = failures
+            height = min(int(found["height"]), 8000)
+            shot = browser.call("Page.captureScreenshot", session=True, format="png", captureBeyondViewport=True,
+                                clip={"x": 0, "y": 0, "width": VIEWPORT[0], "height": height, "scale": 1})
+            target = shots / (name.replace("/", "__").removesuffix(".html") + ".png")
+            import base64
+
+            target.write_bytes(base64.b64decode(shot["data"]))
+            findings[name] = found
+    finally:
+        browser.close()
+    print(f"\n[book] screenshots of {len(findings)} pages in {shots}")
+    return findings
+
+
+def test_pages_render_offline(rendered_pages: dict[str, dict]) -> None:
+    problems = []
+    for name, found in rendered_pages.items():
+        if found["untypeset"]:
+            problems.append(f"{name}: {len(found['untypeset'])} math elements not typeset, e.g. {found['untypeset'][:2]}")
+        if found["texErrors"]:
+            problems.append(f"{name}: MathJax TeX errors {found['texErrors'][:3]}")
+        if found["rawTex"]:
+            problems.append(f"{name}: raw TeX left in the text: {found['rawTex']}")
+        bad = [i["src"] for i in found["images"] if not i["ok"]]
+        if bad:
+            problems.append(f"{name}: images that did not load: {bad[:5]}")
+        if found["remote"]:
+            problems.append(f"{name}: requests to the network: {found['remote'][:5]}")
+        if found["failed"]:
+            problems.append(f"{name}: failed loads: {found['failed'][:5]}")
+        if found["wide"]:
+            problems.append(f"{name}: displayed equations wider than the {found['column']:.0f} px column: {found['wide']}")
+        if found["unresolved"]:
+            problems.append(f"{name}: unresolved links to the package: {found['unresolved'][:5]}")
+    assert not problems, "\n".join(problems)
+
+
+def test_math_pages_were_checked(rendered_pages: dict[str, dict]) -> None:
+    """The checks above are vacuous unless pages with math were seen and typeset."""
+    with_math = [name for name, found in rendered_pages.items() if found["nMath"] > 0]
+    assert "book/07_errata.html" in with_math and "book/01_introduction.html" in with_math, with_math
