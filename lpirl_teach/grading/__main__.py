@@ -1,0 +1,51 @@
+"""Command line: ``python -m lpirl_teach.grading {assign,grade} ...``.
+
+    python -m lpirl_teach.grading assign                      # exercises/*/ -> exercises/dist/
+    python -m lpirl_teach.grading grade hw2_finite_lp_irl submissions/ grades.csv
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m lpirl_teach.grading", description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    sub = parser.add_subparsers(dest="command", required=True)
+    a = sub.add_parser("assign", help="build the student notebooks and autograder zips (otter assign)")
+    a.add_argument("--exercises", default="exercises", help="folder of the source notebooks")
+    a.add_argument("--out", default="exercises/dist", help="where the generated files go")
+    a.add_argument("names", nargs="*", help="assignments to build (all by default)")
+    g = sub.add_parser("grade", help="grade a folder of submissions into a CSV")
+    g.add_argument("assignment", help="e.g. hw2_finite_lp_irl")
+    g.add_argument("folder", help="folder of submissions (one file each)")
+    g.add_argument("csv", help="the grade file (resumed when it exists)")
+    g.add_argument("--timeout", type=float, default=120.0, help="seconds per submission")
+    g.add_argument("--memory-mb", type=int, default=3072, help="memory cap per submission")
+    g.add_argument("--seed", type=int, default=None, help="seed of the hidden cases")
+    g.add_argument("--quiet", action="store_true", help="no progress bar")
+    args = parser.parse_args(argv)
+
+    if args.command == "assign":
+        from lpirl_teach.grading.assign import assign_all
+
+        problems = assign_all(args.exercises, args.out, names=args.names or None)
+        for line in problems:
+            print(line, file=sys.stderr)
+        return 1 if problems else 0
+
+    from lpirl_teach.grading.batch import DEFAULT_HIDDEN_SEED, grade_folder
+
+    rows = grade_folder(args.folder, args.assignment, args.csv,
+                        seed=DEFAULT_HIDDEN_SEED if args.seed is None else args.seed,
+                        timeout=args.timeout, memory_mb=args.memory_mb, progress=not args.quiet)
+    graded = sum(r["status"] == "graded" for r in rows)
+    print(f"{len(rows)} submissions in {args.csv}: {graded} graded cleanly, "
+          f"{len(rows) - graded} with a reason in the CSV")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

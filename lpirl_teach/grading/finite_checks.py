@@ -1,0 +1,520 @@
+"""Checks of hw1 (values) and hw2 (finite LP-IRL), with feedback for the known mistakes.
+
+The oracle is the reference package: :func:`lpirl_teach.planning.policy_evaluation` and
+:func:`~lpirl_teach.planning.q_values` (eq. (policy-evaluation) and (bellman-q) of
+``book/02_rl_review.md``), :func:`lpirl_teach.irl.finite.margin_matrices`,
+:func:`~lpirl_teach.irl.finite.irl_margins`, :func:`~lpirl_teach.irl.finite.objective_value`
+and :func:`lpirl_teach.lp_irl` (eq. (lp-irl-finite); Ng & Russell 2000, section 3).
+
+A submitted ``solve_lp_irl`` is correct on a case when its R is feasible (|R| <= r_max and the
+expert optimal under it, Theorem 3) and reaches the reference optimum of the objective. LP optima
+are often not unique, so R itself is never compared. When it is wrong, the judge recomputes what
+each known wrong formulation would return and names the one the answer matches:
+
+===================  ============================================================================
+tag                  mistake
+===================  ============================================================================
+wrong_inverse        (I - gamma P_a)^{-1} with one action's matrix instead of P_pi (the lecture's
+                     erratum, eq. (14))
+sign                 margins P_a - P_pi instead of P_pi - P_a
+missing_action       the constraints of one action left out (an off-by-one)
+no_r_max             no |R_s| <= r_max bound
+nonnegative          R >= 0 imposed instead of |R| <= r_max (scipy's default bounds)
+gamma_objective      the lecture's objective gamma * margins - lambda ||R||_1 with lambda unscaled
+no_l1                the -lambda ||R||_1 term left out
+min_all_actions      the min taken over every action, pi(s) included (its margin is 0)
+rescaled             the answer rescaled to [0, r_max]
+suboptimal           feasible but below the optimum, no known cause
+===================  ============================================================================
+"""
+
+from __future__ import annotations
+
+from functools import lru_cache
+from typing import Any
+
+import numpy as np
+from scipy.optimize import linprog
+
+from lpirl_teach.envs.gridworld import GridWorld
+from lpirl_teach.grading.core import Assignment, Question, Verdict, as_array, register
+from lpirl_teach.irl.finite import irl_margins, lp_irl, margin_matrices, objective_value
+from lpirl_teach.mdp import FiniteMDP, random_mdp
+from lpirl_teach.planning import policy_evaluation, policy_iteration, q_values
+
+__all__ = [
+    "finite_lp_cases",
+    "judge_margin_matrices",
+    "judge_policy_value",
+    "judge_q_values",
+    "judge_solve_lp_irl",
+    "lambda_zero_threshold",
+    "value_cases",
+]
+
+#: Tolerances: margins and box bounds absolute; objective relative to (1 + |optimum|).
+MARGIN_TOL = 1e-6
+OBJECTIVE_TOL = 1e-4
+VALUE_RTOL, VALUE_ATOL = 1e-6, 1e-8
+
+
+def _states(s: np.ndarray, limit: int = 6) -> str:
+    s = [int(x) for x in s]
+    return ", ".join(map(str, s[:limit])) + (", ..." if len(s) > limit else "")
+
+
+def _policy_P(P: np.ndarray, policy: np.ndarray) -> np.ndarray:
+    return P[policy, np.arange(P.shape[1]), :]
+
+
+def _case(mdp: FiniteMDP, policy, **extra) -> dict[str, Any]:
+    return {"P": np.array(mdp.dense_P()), "policy": np.asarray(policy, dtype=np.int64),
+            "gamma": float(mdp.gamma), **extra}
+
+
+# --------------------------------------------------------------------------------------------
+# hw1: values
+
+
+def value_cases(seed: int) -> list[dict[str, Any]]:
+    """Hidden cases of hw1: random MDPs with random policies, and a grid world with a
+    state-dependent policy (so that P_pi is no single action's matrix)."""
+    rng = np.random.default_rng([seed, 1])
+    cases = []
+    for S, A, gamma in ((6, 3, 0.9), (9, 2, 0.5)):
+        mdp = random_mdp(S, A, gamma=gamma, seed=rng)
+        cases.append(_case(mdp, rng.integers(0, A, S), R=np.array(mdp.R)))
+    world = GridWorld(n=4, noise=0.2, gamma=0.8, goal=tuple(int(x) for x in rng.integers(0, 4, 2)))
+    policy = policy_iteration(world.mdp).policy
+    cases.append(_case(world.mdp, policy, R=np.array(world.reward)))
+    return cases
+
+
+def _bellman_mistakes(case: dict[str, Any], V: np.ndarray) -> Verdict | None:
+    """Name the known mistake that produced the values V, if one did."""
+    P, R, gamma, policy = case["P"], case["R"], case["gamma"], case["policy"]
+    S = P.shape[1]
+    P_pi = _policy_P(P, policy)
+    close = lambda x: np.allclose(V, x, rtol=VALUE_RTOL, atol=1e-6)
+    for b in range(P.shape[0]):
+        if close(np.linalg.solve(np.eye(S) - gamma * P[b], R)):
+            return Verdict.fail(
+                "wrong_inverse",
+                f"these are the values of always taking action {b}, not of the policy. The "
+                "Bellman equation of a policy uses its own transition matrix P_pi: row s of "
+                "P_pi is row s of P_{pi(s)}.",
+            )
+    if close(np.linalg.solve(np.eye(S) - gamma * P_pi.T, R)):
+        return Verdict.fail(
+            "transposed_P",
+            "P_pi is used transposed: row s of P_pi holds the probabilities of the next states "
+            "from s, so the expected next value is P_pi @ V.",
+        )
+    if close(R + gamma * P_pi @ R) or close(R):
+        return Verdict.fail(
+            "truncated",
+            "these are the rewards of the first step or two, not the infinite discounted sum: "
+            "solve the linear system of the Bellman equation instead of applying it once.",
+        )
+    return None
+
+
+def judge_policy_value(case: dict[str, Any], output: Any) -> Verdict:
+    """hw1 q1: V^pi = (I - gamma P_pi)^{-1} R, eq. (policy-evaluation)."""
+    S = case["P"].shape[1]
+    V, bad = as_array(output, (S,), "policy_value")
+    if bad:
+        return bad
+    mdp = FiniteMDP(case["P"], R=case["R"], gamma=case["gamma"])
+    V_ref = policy_evaluation(mdp, case["policy"])
+    if np.allclose(V, V_ref, rtol=VALUE_RTOL, atol=VALUE_ATOL):
+        return Verdict.ok()
+    known = _bellman_mistakes(case, V)
+    if known:
+        return known
+    residual = V - (case["R"] + case["gamma"] * _policy_P(case["P"], case["policy"]) @ V)
+    worst = np.flatnonzero(np.abs(residual) > 1e-6)
+    return Verdict.fail(
+        "other",
+        f"V does not satisfy the Bellman equation V = R + gamma P_pi V in states {_states(worst)}.",
+    )
+
+
+def judge_q_values(case: dict[str, Any], output: Any) -> Verdict:
+    """hw1 q2: Q^pi[a] = R + gamma P_a V^pi, eq. (bellman-q)."""
+    P, R, gamma, policy = case["P"], case["R"], case["gamma"], case["policy"]
+    A, S = P.shape[0], P.shape[1]
+    Q, bad = as_array(output, (A, S), "q_values")
+    if bad:
+        return bad
+    mdp = FiniteMDP(P, R=R, gamma=gamma)
+    V = policy_evaluation(mdp, policy)
+    Q_ref = q_values(mdp, V)
+    if np.allclose(Q, Q_ref, rtol=VALUE_RTOL, atol=VALUE_ATOL):
+        return Verdict.ok()
+    close = lambda x: np.allclose(Q, x, rtol=VALUE_RTOL, atol=1e-6)
+    P_pi = _policy_P(P, policy)
+    if close(Q_ref - R[None, :]):
+        return Verdict.fail("no_reward", "Q is missing the immediate reward R(s) of the state.")
+    if close(R[None, :] + P @ V):
+        return Verdict.fail("no_gamma", "the next state's value must be discounted by gamma.")
+    if close(np.broadcast_to(R + gamma * P_pi @ V, (A, S))):
+        return Verdict.fail(
+            "policy_matrix",
+            "every row of Q is the same: Q[a] must use the transition matrix of action a, "
+            "P_a, for the first step (and the policy only afterwards, through V^pi).",
+        )
+    if any(close(R[None, :] + gamma * P @ np.linalg.solve(np.eye(S) - gamma * P[b], R))
+           for b in range(A)):
+        return Verdict.fail(
+            "wrong_inverse",
+            "the values V inside Q are those of always taking one action, not of the policy: "
+            "build P_pi with row s from P_{pi(s)}.",
+        )
+    wrong = np.flatnonzero(~np.isclose(Q, Q_ref, rtol=VALUE_RTOL, atol=1e-6).all(axis=1))
+    return Verdict.fail(
+        "other",
+        f"Q[a] differs from R + gamma P_a V^pi for actions {_states(wrong)}; check that "
+        "Q[policy[s], s] equals V^pi(s).",
+    )
+
+
+register(Assignment("hw1_values", (
+    Question("q1", "policy_value", "function", ("P", "R", "gamma", "policy"),
+             value_cases, judge_policy_value, n_cases=3),
+    Question("q2", "q_values", "function", ("P", "R", "gamma", "policy"),
+             value_cases, judge_q_values, n_cases=3),
+)))
+
+
+# --------------------------------------------------------------------------------------------
+# hw2: finite LP-IRL
+
+
+def finite_lp_cases(seed: int) -> list[dict[str, Any]]:
+    """Hidden cases of hw2: grid worlds and random MDPs, each expert the optimal policy of the
+    MDP's own reward (state-dependent), with and without the L1 penalty.
+
+    The penalties are below the value at which R = 0 becomes optimal, both for lambda and for
+    lambda / gamma, so that the known mistakes change the answer.
+    """
+    rng = np.random.default_rng([seed, 2])
+    cases = []
+    goal = (int(rng.integers(0, 2)), int(rng.integers(2, 4)))
+    world = GridWorld(n=4, noise=0.3, gamma=0.9, goal=goal)
+    cases.append(_case(world.mdp, policy_iteration(world.mdp).policy, l1_penalty=0.0, r_max=1.0))
+    world = GridWorld(n=4, noise=0.2, gamma=0.8, goal=(int(rng.integers(1, 3)), int(rng.integers(1, 3))))
+    cases.append(_case(world.mdp, policy_iteration(world.mdp).policy, l1_penalty=0.3, r_max=2.0))
+    for S, A, gamma, lam, r_max in ((8, 3, 0.85, 0.3, 1.0), (10, 4, 0.9, 0.0, 1.5), (7, 2, 0.7, 0.15, 1.0)):
+        mdp = random_mdp(S, A, gamma=gamma, seed=rng)
+        cases.append(_case(mdp, policy_iteration(mdp).policy, l1_penalty=lam, r_max=r_max))
+    return cases
+
+
+def _variant_optimum(G: np.ndarray, policy: np.ndarray, l1: float, r_max: float, lower: float) -> float:
+    """The optimum of the finite LP with margin matrices G and R in [lower, r_max] (HiGHS).
+
+    Variables [R, t, u]: maximise sum t - l1 sum u, t_s <= (G[a] R)_s and (G[a] R)_s >= 0 for
+    a != pi(s), -u <= R <= u. Used for the mistakes whose own optimum is needed.
+    """
+    A, S, _ = G.shape
+    rows_t, rows_m = [], []
+    for a in range(A):
+        for s in np.flatnonzero(policy != a):
+            g = G[a, s]
+            e = np.zeros(S)
+            e[s] = 1.0
+            rows_t.append(np.concatenate([-g, e, np.zeros(S)]))
+            rows_m.append(np.concatenate([-g, np.zeros(2 * S)]))
+    I = np.eye(S)
+    abs_rows = np.block([[I, np.zeros((S, S)), -I], [-I, np.zeros((S, S)), -I]])
+    A_ub = np.vstack([*rows_t, *rows_m, abs_rows]) if rows_t else abs_rows
+    c = np.concatenate([np.zeros(S), -np.ones(S), np.full(S, l1)])
+    # t_s is free but bounded above by the margins; where pi(s) is the only action... never here.
+    bounds = [(lower, r_max)] * S + [(None, None)] * S + [(0, None)] * S
+    res = linprog(c, A_ub=A_ub, b_ub=np.zeros(A_ub.shape[0]), bounds=bounds, method="highs")
+    if res.status != 0:
+        raise RuntimeError(f"reference variant LP failed: {res.message}")
+    return float(-res.fun)
+
+
+def _margin_part(margins: np.ndarray, policy: np.ndarray) -> float:
+    return objective_value(margins, policy, np.zeros(margins.shape[1]), 0.0)
+
+
+class _LPCase:
+    """The reference quantities of one case, computed once per case and cached."""
+
+    _cache: dict[bytes, "_LPCase"] = {}
+
+    def __init__(self, case: dict[str, Any]):
+        self.P, self.policy, self.gamma = case["P"], case["policy"], case["gamma"]
+        self.l1, self.r_max = float(case["l1_penalty"]), float(case["r_max"])
+        self.G = margin_matrices(self.P, self.policy, self.gamma)
+        self.optimum = lp_irl(self.P, self.policy, self.gamma, l1_penalty=self.l1,
+                              r_max=self.r_max).objective
+        self._variants: dict[str, float] = {}
+
+    @classmethod
+    def of(cls, case: dict[str, Any]) -> "_LPCase":
+        key = b"".join(np.ascontiguousarray(case[k]).tobytes() for k in ("P", "policy")) + repr(
+            (case["gamma"], case["l1_penalty"], case["r_max"])).encode()
+        if key not in cls._cache:
+            cls._cache[key] = cls(case)
+        return cls._cache[key]
+
+    def variant(self, name: str) -> float:
+        if name not in self._variants:
+            if name == "nonnegative":
+                value = _variant_optimum(self.G, self.policy, self.l1, self.r_max, 0.0)
+            elif name == "gamma_objective":
+                value = lp_irl(self.P, self.policy, self.gamma, l1_penalty=self.l1 / self.gamma,
+                               r_max=self.r_max).objective
+            elif name == "no_l1":
+                value = lp_irl(self.P, self.policy, self.gamma, l1_penalty=0.0, r_max=self.r_max).objective
+            else:
+                raise KeyError(name)
+            self._variants[name] = value
+        return self._variants[name]
+
+    def tol(self, value: float) -> float:
+        return OBJECTIVE_TOL * (1.0 + abs(value))
+
+
+def _wrong_inverse_matrices(P: np.ndarray, policy: np.ndarray, gamma: float):
+    """The margin matrices of the lecture's erratum: the inverse of one action's matrix, either
+    the same a as the row (P_pi - P_a)(I - gamma P_a)^{-1}, or a fixed action b for all a."""
+    A, S, _ = P.shape
+    P_pi = _policy_P(P, policy)
+    inverses = [np.linalg.inv(np.eye(S) - gamma * P[b]) for b in range(A)]
+    yield np.stack([(P_pi - P[a]) @ inverses[a] for a in range(A)])
+    for b in range(A):
+        yield np.stack([(P_pi - P[a]) @ inverses[b] for a in range(A)])
+
+
+def _spans_box(R: np.ndarray, r_max: float) -> bool:
+    """Whether R spans exactly [0, r_max], the mark of a rescaled answer."""
+    return abs(R.min()) <= 1e-6 * (1 + r_max) and abs(R.max() - r_max) <= 1e-6 * (1 + r_max)
+
+
+def _constrained(policy: np.ndarray, A: int) -> np.ndarray:
+    return np.arange(A)[:, None] != policy[None, :]
+
+
+def _solves_wrong_inverse_lp(R: np.ndarray, ref: "_LPCase", mask: np.ndarray) -> bool:
+    """Whether R is feasible and optimal for one of the erratum's LPs."""
+    for G_wrong in _wrong_inverse_matrices(ref.P, ref.policy, ref.gamma):
+        if np.allclose(G_wrong[mask], ref.G[mask]):
+            continue  # a policy that takes this action everywhere: no erratum to detect
+        wrong_margins = np.where(mask, G_wrong @ R, 0.0)
+        if np.any(wrong_margins[mask] < -MARGIN_TOL):
+            continue
+        best = _variant_optimum(G_wrong, ref.policy, ref.l1, ref.r_max, -ref.r_max)
+        if objective_value(wrong_margins, ref.policy, R, ref.l1) >= best - ref.tol(best):
+            return True
+    return False
+
+
+def judge_solve_lp_irl(case: dict[str, Any], output: Any) -> Verdict:
+    """hw2 q2: is R feasible for eq. (lp-irl-finite) and optimal? Name the mistake if not."""
+    P, policy, gamma = case["P"], case["policy"], case["gamma"]
+    A, S = P.shape[0], P.shape[1]
+    if output is None:
+        return Verdict.fail(
+            "no_r_max",
+            "solve_lp_irl returned None. If your solver reported the problem unbounded (its "
+            "variables then hold None), a bound is missing: is every R_s kept within "
+            "[-r_max, r_max]? Otherwise, does the function return R?",
+        )
+    R, bad = as_array(output, (S,), "solve_lp_irl")
+    if bad:
+        return bad
+    ref = _LPCase.of(case)
+    r_max, l1 = ref.r_max, ref.l1
+    mask = _constrained(policy, A)
+
+    if np.max(np.abs(R)) > r_max + MARGIN_TOL * (1 + r_max):
+        return Verdict.fail(
+            "no_r_max",
+            f"some |R_s| exceed r_max = {r_max:g} (the largest is {np.max(np.abs(R)):.4g}): "
+            "check that the LP bounds every R_s from above and from below.",
+        )
+    margins = irl_margins(P, policy, R, gamma)
+    violated = (margins < -MARGIN_TOL) & mask
+    if violated.any():
+        states = np.flatnonzero(violated.any(axis=0))
+        where = f"your R makes the expert sub-optimal in states {_states(states)}"
+        if np.all(margins[mask] <= MARGIN_TOL):
+            return Verdict.fail(
+                "sign",
+                f"{where}: under your R every other action is at least as good as the "
+                "expert's. Check the sign of the margin: it compares the expert's next-state "
+                "value with that of the other action, in that order.",
+            )
+        if _solves_wrong_inverse_lp(R, ref, mask):
+            return Verdict.fail(
+                "wrong_inverse",
+                f"{where}. Check which transition matrix you invert: it must be the "
+                "policy's own P_pi, row s taken from P_{pi(s)}, not the matrix of one action.",
+            )
+        bad_actions = np.flatnonzero(violated.any(axis=1))
+        if bad_actions.size == 1:
+            a = int(bad_actions[0])
+            return Verdict.fail(
+                "missing_action",
+                f"{where}, always against action {a}: are the constraints of every action "
+                "a != pi(s) in your LP (look for an off-by-one in a loop or a slice)?",
+            )
+        return Verdict.fail(
+            "infeasible",
+            f"{where}: check the constraints (P_pi - P_a)(I - gamma P_pi)^{{-1}} R >= 0 for "
+            "every a != pi(s).",
+        )
+
+    objective = objective_value(margins, policy, R, l1)
+    if objective >= ref.optimum - ref.tol(ref.optimum):
+        return Verdict.ok()
+
+    below = (f"your R is feasible but not optimal: its objective is {objective:.6g}, and a "
+             "higher value is reachable")
+    if np.all(R >= -MARGIN_TOL):
+        nonneg = ref.variant("nonnegative")
+        if nonneg < ref.optimum - ref.tol(ref.optimum) and abs(objective - nonneg) <= ref.tol(nonneg):
+            also = ("; or, since it spans exactly [0, r_max], was the LP's answer rescaled? "
+                    "Return it as it is" if _spans_box(R, r_max) else "")
+            return Verdict.fail(
+                "nonnegative",
+                f"{below}. Your R is >= 0 everywhere and is the best such R: the LP allows "
+                "-r_max <= R_s <= r_max (scipy's linprog bounds every variable to [0, inf) "
+                f"unless told otherwise){also}.",
+            )
+    margin_part = _margin_part(margins, policy)
+    if l1 > 0:
+        lam_g = l1 / gamma
+        if objective_value(margins, policy, R, lam_g) >= ref.variant("gamma_objective") - ref.tol(
+                ref.variant("gamma_objective")):
+            return Verdict.fail(
+                "gamma_objective",
+                f"{below}. Your R is optimal for the penalty l1_penalty / gamma instead: does your "
+                "objective carry a factor gamma on the margins (as in the lecture) while the "
+                "penalty is the paper's? The assignment uses the paper's objective.",
+            )
+        if margin_part >= ref.variant("no_l1") - ref.tol(ref.variant("no_l1")):
+            return Verdict.fail(
+                "no_l1",
+                f"{below}. Your R maximises the margins alone: is the term "
+                "-l1_penalty * ||R||_1 in your objective?",
+            )
+    if abs(margin_part) <= MARGIN_TOL * S and ref.optimum > ref.tol(ref.optimum):
+        return Verdict.fail(
+            "min_all_actions",
+            f"{below}. The margin term of your objective is zero: the min in each state must "
+            "run over the actions a != pi(s) only (the expert's own margin is always 0).",
+        )
+    if _solves_wrong_inverse_lp(R, ref, mask):
+        return Verdict.fail(
+            "wrong_inverse",
+            f"{below}. Your R is the optimum of the LP built with the inverse of one action's "
+            "transition matrix: it must be (I - gamma P_pi)^{-1}, row s of P_pi taken from P_{pi(s)}.",
+        )
+    if _spans_box(R, r_max):
+        return Verdict.fail(
+            "rescaled",
+            f"{below}. Your R spans exactly [0, r_max]: return the LP's solution as it is, "
+            "without rescaling it (rescaling changes ||R||_1, and stretches solver noise when "
+            "the optimum is R = 0).",
+        )
+    return Verdict.fail(
+        "suboptimal",
+        f"{below}. Check the objective (sum over states of the smallest margin over "
+        "a != pi(s), minus l1_penalty * ||R||_1) and that the solver finished (status optimal).",
+    )
+
+
+def margin_cases(seed: int) -> list[dict[str, Any]]:
+    return [{k: c[k] for k in ("P", "policy", "gamma")} for c in finite_lp_cases(seed)[:3]]
+
+
+def judge_margin_matrices(case: dict[str, Any], output: Any) -> Verdict:
+    """hw2 q1: G[a] = (P_pi - P_a)(I - gamma P_pi)^{-1}, rows a = pi(s) zero (Theorem 3)."""
+    P, policy, gamma = case["P"], case["policy"], case["gamma"]
+    A, S = P.shape[0], P.shape[1]
+    G, bad = as_array(output, (A, S, S), "margin_matrices")
+    if bad:
+        return bad
+    G_ref = margin_matrices(P, policy, gamma)
+    close = lambda x: np.allclose(G, x, rtol=1e-6, atol=1e-8)
+    if close(G_ref):
+        return Verdict.ok()
+    if close(-G_ref):
+        return Verdict.fail("sign", "G has the wrong sign: it is P_pi - P_a, not P_a - P_pi.")
+    for G_wrong in _wrong_inverse_matrices(P, policy, gamma):
+        G_wrong = np.where(_constrained(policy, A)[:, :, None], G_wrong, 0.0)
+        if close(G_wrong):
+            return Verdict.fail(
+                "wrong_inverse",
+                "the inverse is built from one action's transition matrix: it must be "
+                "(I - gamma P_pi)^{-1} with the policy's own P_pi (row s from P_{pi(s)}).",
+            )
+    P_pi = _policy_P(P, policy)
+    inverse = np.linalg.inv(np.eye(S) - gamma * P_pi)
+    if close(np.stack([inverse @ (P_pi - P[a]) for a in range(A)])):
+        return Verdict.fail("order", "the product is in the wrong order: (P_pi - P_a) comes first.")
+    wrong = np.flatnonzero(~np.isclose(G, G_ref, rtol=1e-6, atol=1e-8).all(axis=(1, 2)))
+    return Verdict.fail("other", f"G[a] is wrong for actions {_states(wrong)}.")
+
+
+#: The 5 x 5 experiment of the question on lambda (the paper's grid world, section 5.1).
+LAMBDA_WORLD = dict(n=5, noise=0.3, gamma=0.9)
+LAMBDA_TOL = 0.05
+
+
+@lru_cache(maxsize=1)
+def lambda_zero_threshold(tol: float = 1e-4) -> float:
+    """The smallest l1_penalty at which finite LP-IRL returns R = 0 on the 5 x 5 grid world.
+
+    The optimum of eq. (lp-irl-finite) is a convex, non-increasing, piecewise-linear function of
+    lambda that reaches 0 (R = 0) at this value and stays there; found by bisection on it.
+
+    >>> 8.0 < lambda_zero_threshold() < 10.0
+    True
+    """
+    world = GridWorld(**LAMBDA_WORLD)
+    expert = policy_iteration(world.mdp).policy
+    positive = lambda lam: lp_irl(world.mdp, expert, l1_penalty=lam, r_max=1.0).objective > 1e-7
+    low, high = 0.0, 1.0
+    while positive(high):
+        low, high = high, 2.0 * high
+    while high - low > tol:
+        mid = 0.5 * (low + high)
+        low, high = (mid, high) if positive(mid) else (low, mid)
+    return 0.5 * (low + high)
+
+
+def judge_lambda_zero(case: dict[str, Any], output: Any) -> Verdict:
+    """hw2 q3: the numeric answer, within :data:`LAMBDA_TOL`."""
+    try:
+        value = float(output)
+    except (TypeError, ValueError):
+        return Verdict.fail("type", f"lambda_zero must be a number, got {type(output).__name__}.")
+    if not np.isfinite(value):
+        return Verdict.fail("nan", "lambda_zero must be a finite number.")
+    threshold = lambda_zero_threshold()
+    if abs(value - threshold) <= LAMBDA_TOL:
+        return Verdict.ok()
+    side = "still non-zero" if value < threshold else "zero already below your value"
+    return Verdict.fail(
+        "value",
+        f"lambda_zero = {value:g} is not within {LAMBDA_TOL} of the threshold: the recovered "
+        f"reward is {side}. Sweep l1_penalty more finely and look at the objective, not at R.",
+    )
+
+
+register(Assignment("hw2_finite_lp_irl", (
+    Question("q1", "margin_matrices", "function", ("P", "policy", "gamma"),
+             margin_cases, judge_margin_matrices, n_cases=3),
+    Question("q2", "solve_lp_irl", "function", ("P", "policy", "gamma", "l1_penalty", "r_max"),
+             finite_lp_cases, judge_solve_lp_irl, n_cases=5),
+    Question("q3", "lambda_zero", "value", (), lambda seed: [{}], judge_lambda_zero,
+             points_per_case=2.0, n_cases=1),
+)))
