@@ -4,6 +4,17 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/setup.sh
+# The book's offline rendering test (tests/test_book.py) opens every page in Debian's headless
+# Chromium inside a network namespace (unshare -n); install the browser where it is missing.
+if ! command -v chromium >/dev/null 2>&1; then
+    if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null 2>&1; then
+        echo "[test] installing chromium for the book's rendering test"
+        apt-get update -qq
+        DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium >/dev/null
+    else
+        echo "[test] chromium is missing and cannot be installed here (needs root and apt-get)" >&2
+    fi
+fi
 export MPLBACKEND=Agg
 # pytest exits 5 when it collects nothing; that is a failure for us, not a pass.
 .venv/bin/python -m pytest "$@"
