@@ -20,6 +20,7 @@ from lpirl_teach.planning import (
 )
 from lpirl_teach.irl.finite import IRLResult, finite_lp_problem, lp_irl
 from lpirl_teach.irl.large import LargeIRLResult, lp_irl_large
+from lpirl_teach.irl.trajectories import irl_from_trajectories
 from lpirl_teach.features import RBFBasis, gaussian_rbf
 
 __all__ = [
@@ -32,6 +33,7 @@ __all__ = [
     "finite_lp_problem",
     "gaussian_rbf",
     "greedy_policy",
+    "irl_from_trajectories",
     "lp_irl",
     "lp_irl_large",
     "optimal_actions",

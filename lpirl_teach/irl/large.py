@@ -43,8 +43,13 @@ from lpirl_teach.mdp import validate_policy
 
 __all__ = [
     "LargeIRLResult",
+    "LargeStateFit",
+    "basis_values",
     "check_penalty_slope",
+    "expected_next_values",
+    "fit_large_state_reward",
     "lp_irl_large",
+    "mountain_car_irl",
     "penalty",
     "solve_penalised_lp",
 ]
@@ -301,3 +306,207 @@ def lp_irl_large(
         solver=SOLVER,
         solve_time=elapsed,
     )
+
+
+# --- The pipeline: environment + basis + expert -> expected values -> LP -> reward ----------
+
+
+def basis_values(mdp, policy: ArrayLike, features: ArrayLike, *, progress: bool = False) -> NDArray[np.float64]:
+    """V_i^pi for every basis function: the columns of (I - gamma P_pi)^{-1} Phi; shape (S, d).
+
+    Eq. (basis-values) of ``book/05_lp_irl_large.md``: V_i^pi is the value of ``policy`` when
+    the reward is phi_i, so that V^pi = sum_i theta_i V_i^pi for R = theta . phi
+    (eq. (value-linear)). One sparse LU factorisation of I - gamma P_pi serves all d columns;
+    each column equals ``policy_evaluation(mdp, policy, R=features[:, i])``.
+
+    Parameters
+    ----------
+    mdp : FiniteMDP
+        The (discretised) model.
+    policy : array_like of int, shape (S,)
+    features : array_like, shape (S, d)
+        phi_i at every state of the model.
+    progress : bool
+        Show a progress bar over the basis functions.
+
+    Examples
+    --------
+    >>> from lpirl_teach.mdp import FiniteMDP
+    >>> mdp = FiniteMDP([[[0.0, 1.0], [0.0, 1.0]]], gamma=0.5)      # always go to state 1
+    >>> basis_values(mdp, [0, 0], np.eye(2))                       # one-hot features
+    array([[1., 1.],
+           [0., 2.]])
+    """
+    import scipy.sparse.linalg as spla
+    from tqdm import tqdm
+
+    policy = mdp.check_policy(policy)
+    Phi = np.asarray(features, dtype=np.float64)
+    if Phi.ndim != 2 or Phi.shape[0] != mdp.n_states:
+        raise ValueError(f"features must have shape ({mdp.n_states}, d) (phi at every state), got {Phi.shape}")
+    P_pi = mdp.policy_transitions(policy)
+    M = sp.identity(mdp.n_states, format="csc") - mdp.gamma * sp.csc_matrix(P_pi)
+    lu = spla.splu(M)
+    out = np.empty_like(Phi)
+    for i in tqdm(range(Phi.shape[1]), desc="basis values V_i^pi", disable=not progress):
+        out[:, i] = lu.solve(Phi[:, i])
+    return out
+
+
+def expected_next_values(successors, values: ArrayLike) -> NDArray[np.float64]:
+    """E_{s'~P(.|s,a)}[V_i(s')] for sampled states: ``successors[a] @ values``; shape (n, A, d).
+
+    Parameters
+    ----------
+    successors : sequence of A matrices of shape (n, S)
+        Row s of ``successors[a]`` is the distribution of the next model state after action a
+        in sampled state s (for mountain car: the bilinear weights of the deterministic
+        successor).
+    values : array_like, shape (S, d)
+        V_i^pi on the model's states (:func:`basis_values`).
+    """
+    V = np.asarray(values, dtype=np.float64)
+    return np.stack([np.asarray(W @ V) for W in successors], axis=1)
+
+
+@dataclass(frozen=True, eq=False)
+class LargeStateFit:
+    """The pipeline's answer: the LP result and everything it was built from.
+
+    Attributes
+    ----------
+    lp : LargeIRLResult
+    samples : ndarray, shape (n, k)
+        The sampled states S0.
+    sample_actions : ndarray of int, shape (n,)
+        The expert's action at each sample.
+    expected_values : ndarray, shape (n, A, d)
+    basis : callable
+        The basis, ``basis(states) -> (m, d)``.
+    expert_policy : ndarray of int, shape (S,)
+        The expert on the model.
+    seconds : dict
+        Wall time of each stage.
+    """
+
+    lp: LargeIRLResult
+    samples: NDArray[np.float64]
+    sample_actions: NDArray[np.int_]
+    expected_values: NDArray[np.float64]
+    basis: object
+    expert_policy: NDArray[np.int_]
+    seconds: dict
+
+    @property
+    def theta(self) -> NDArray[np.float64]:
+        return self.lp.theta
+
+    def reward(self, states: ArrayLike) -> NDArray[np.float64]:
+        """The recovered reward R(s) = theta . phi(s), shape (m,)."""
+        return np.asarray(self.basis(states)) @ self.lp.theta
+
+
+def fit_large_state_reward(
+    model,
+    mdp,
+    expert_policy: ArrayLike,
+    basis,
+    samples: ArrayLike,
+    *,
+    penalty_slope: float = 2.0,
+    progress: bool = False,
+) -> LargeStateFit:
+    """Large-state LP-IRL from a discretised model, a basis, an expert and sampled states S0.
+
+    1. V_i^pi on the model's states by :func:`basis_values` (exact linear solves on the model;
+       no Monte Carlo);
+    2. E_{s'~P(s,a)}[V_i^pi(s')] at each sample s in S0, through the model's successor
+       distributions (:func:`expected_next_values`);
+    3. the expert's action at each sample: the action with the largest expected next-state value
+       of the expert's own value function (R depends on the state only, so this is argmax Q);
+    4. :func:`lp_irl_large` (eq. (lp-irl-large)) for theta.
+
+    Parameters
+    ----------
+    model : object
+        Has ``points`` (S, k), the model's states as continuous states, and
+        ``successor_matrices(states)`` -> A matrices (n, S), e.g.
+        :class:`~lpirl_teach.envs.mountain_car.MountainCarGrid`.
+    mdp : FiniteMDP
+        The model with the TRUE reward (only used to evaluate the expert's value).
+    expert_policy : array_like of int, shape (S,)
+    basis : callable
+        ``basis(states) -> (m, d)``.
+    samples : array_like, shape (n, k)
+        S0.
+    penalty_slope : float
+    progress : bool
+
+    Returns
+    -------
+    LargeStateFit
+    """
+    from lpirl_teach.planning import policy_evaluation
+
+    t0 = time.perf_counter()
+    expert_policy = mdp.check_policy(expert_policy)
+    V = basis_values(mdp, expert_policy, basis(model.points), progress=progress)
+    t1 = time.perf_counter()
+    samples = np.asarray(samples, dtype=np.float64)
+    successors = model.successor_matrices(samples)
+    ev = expected_next_values(successors, V)
+    V_expert = policy_evaluation(mdp, expert_policy)
+    actions = np.argmax(np.stack([W @ V_expert for W in successors], axis=1), axis=1)
+    t2 = time.perf_counter()
+    lp = lp_irl_large(ev, actions, penalty_slope=penalty_slope)
+    t3 = time.perf_counter()
+    return LargeStateFit(
+        lp=lp, samples=samples, sample_actions=actions, expected_values=ev, basis=basis,
+        expert_policy=expert_policy,
+        seconds={"basis values": t1 - t0, "expectations": t2 - t1, "LP": t3 - t2},
+    )
+
+
+def mountain_car_irl(
+    variant: str = "goal",
+    *,
+    n_samples: int = 5000,
+    n_grid: int = 120,
+    n_basis: int = 26,
+    width: float | None = None,
+    gamma: float = 0.99,
+    penalty_slope: float = 2.0,
+    seed: int | None = 0,
+    progress: bool = False,
+) -> LargeStateFit:
+    """The paper's mountain-car experiment (section 4.2), end to end.
+
+    ``variant="goal"``: true reward -1 per step until x >= 0.5; ``variant="valley"``: reward 1
+    on x in [-0.72, -0.32]. The expert is optimal on the ``n_grid x n_grid`` bilinear model
+    (policy iteration); the basis is ``n_basis`` evenly spaced Gaussians of position on
+    [-1.2, 0.5] (width: their spacing by default); S0 is ``n_samples`` states drawn uniformly.
+
+    Examples
+    --------
+    >>> fit = mountain_car_irl(n_samples=300, n_grid=40, n_basis=10, seed=0)
+    >>> fit.theta.shape, bool(np.all(np.abs(fit.theta) <= 1))
+    ((10,), True)
+    """
+    from lpirl_teach.envs.mountain_car import MountainCar, valley_reward
+    from lpirl_teach.features import RBFBasis
+    from lpirl_teach.planning import policy_iteration
+
+    if variant not in ("goal", "valley"):
+        raise ValueError(f"variant must be 'goal' or 'valley', got {variant!r}")
+    t0 = time.perf_counter()
+    car = MountainCar(gamma=gamma)
+    model = car.discretise(n_grid, n_grid)
+    reward = None if variant == "goal" else valley_reward(model.points[:, 0])
+    mdp = model.mdp(reward)
+    expert = policy_iteration(mdp).policy
+    t1 = time.perf_counter()
+    basis = RBFBasis.grid_1d(-1.2, 0.5, n_basis, width=width, dims=(0,))
+    samples = car.sample_states(n_samples, np.random.default_rng(seed))
+    fit = fit_large_state_reward(model, mdp, expert, basis, samples, penalty_slope=penalty_slope, progress=progress)
+    fit.seconds["planning"] = t1 - t0
+    return fit
