@@ -8,5 +8,6 @@ settings, the static twin the book shows.
 """
 
 from lpirl_teach.widgets.planning import PlanningExplorer, value_iteration_animation
+from lpirl_teach.widgets.reward_recovery import RewardRecoveryExplorer
 
-__all__ = ["PlanningExplorer", "value_iteration_animation"]
+__all__ = ["PlanningExplorer", "RewardRecoveryExplorer", "value_iteration_animation"]

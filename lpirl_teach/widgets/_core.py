@@ -52,16 +52,19 @@ def grid_world_from(settings: Mapping[str, Any], *, max_n: int):
     return GridWorld(n=n, noise=settings["noise"], gamma=settings["gamma"], goal=goal)
 
 
-def update_heat_map(ax, world, values, *, title: str) -> None:
+def update_heat_map(ax, world, values, *, title: str, symmetric: bool = False) -> None:
     """Put new per-state ``values`` into a heat map drawn by
     :func:`lpirl_teach.plotting.grid.plot_values` on ``ax`` for the same ``world``: the image
     data, its colour limits (the colour bar follows), the numbers written in the cells (when
-    there are any) and the title. Cheaper than drawing the panel again (no new ticks, text
+    there are any) and the title; ``symmetric`` centres the colour limits on 0. Cheaper than drawing the panel again (no new ticks, text
     objects or colour bar)."""
     values = np.asarray(values, dtype=np.float64)
     image = ax.images[0]
     image.set_data(world.grid(values))
     low, high = float(values.min()), float(values.max())
+    if symmetric:  # a diverging map: 0 in the middle, the sign readable from the colour
+        high = max(abs(low), abs(high), 1e-12)
+        low = -high
     image.set_clim(low, high if high > low else low + 1e-12)
     cells = [s for s in range(world.n_states) if world.coords(s) not in world.walls]
     annotations = [t for t in ax.texts if t.get_text() != "G"]
@@ -168,12 +171,17 @@ class Explorer:
                 self.figure.set_layout_engine("none")
                 self._layout_pending = False
             dynamic = self._dynamic_artists()
+            # A full draw re-positions the titles from what is visible; keep the positions of
+            # the complete figure for the frames painted later.
+            positions = [(a, a.get_position()) for a in dynamic if hasattr(a, "get_position") and not hasattr(a, "get_subplotspec")]
             for artist in dynamic:
                 artist.set_visible(False)
             canvas.draw()
             self._background = canvas.copy_from_bbox(self.figure.bbox)
             for artist in dynamic:
                 artist.set_visible(True)
+            for artist, position in positions:
+                artist.set_position(position)
         canvas.restore_region(self._background)
         for artist in self._dynamic_artists():
             self.figure.draw_artist(artist)

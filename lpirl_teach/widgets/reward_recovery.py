@@ -1,0 +1,467 @@
+"""Explorer 2: finite LP-IRL on the grid world, with every knob of eq. (lp-irl-finite).
+
+Controls: the L1 penalty lambda, R_max, noise, discount, goal cell, the expert (the optimal
+policy, or that policy with cells the student edits), and the formulation: the sparse LP
+(default, fast), the textbook dense LP (solved next to the sparse one, to show that both reach
+the same optimum), or the lecture's erratum (one action's matrix in place of P_pi,
+:func:`lpirl_teach.irl.lecture_erratum.erratum_lp_irl`), which the true margins expose.
+
+The figure shows the true reward, the recovered one, the smallest margin of the expert's
+action in each state (negative where the expert is *not* optimal under the recovered reward),
+and a lambda sweep that marks the current lambda and the point from which the recovered reward
+is 0. The sweep is a long computation: it runs on demand (:meth:`RewardRecoveryExplorer.run_sweep`,
+the "run lambda sweep" button) with a progress bar, and can be run again at any time.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, Callable, Mapping
+
+import numpy as np
+from numpy.typing import NDArray
+
+from lpirl_teach.widgets._core import (
+    Explorer,
+    check_int_range,
+    clear_data,
+    grid_world_from,
+    layout_key,
+    update_heat_map,
+)
+
+__all__ = ["FORMULATIONS", "LambdaSweep", "RewardRecoveryExplorer", "RewardState"]
+
+#: The largest grid the live explorer accepts (the dense comparison is O(S^3)).
+MAX_N = 15
+#: Above this size the heat maps show colours only (writing the numbers is the slow part).
+ANNOTATE_MAX_N = 6
+#: The formulations of the "formulation" toggle.
+FORMULATIONS = ("sparse", "dense", "lecture erratum")
+EXPERTS = ("optimal", "edited")
+#: A recovered reward entry counts as non-zero above this (the solvers work to ~1e-9).
+NONZERO_TOL = 1e-6
+#: How many times the sweep may double its largest lambda looking for the collapse to R = 0.
+MAX_DOUBLINGS = 6
+
+
+@dataclass(frozen=True)
+class LambdaSweep:
+    """Recovered rewards over a grid of penalties, and where they collapse to R = 0.
+
+    Attributes
+    ----------
+    key : tuple
+        The settings it was computed for (world, expert, R_max).
+    lambdas : ndarray, shape (L,)
+        Increasing penalties (the grid plus the points of the bisection for the collapse).
+    rewards : ndarray, shape (L, S)
+    collapse : float or None
+        The smallest lambda (to ``tol``) from which the recovered reward is 0, or None if it is
+        not 0 at the largest lambda of the sweep.
+    """
+
+    key: tuple
+    lambdas: NDArray[np.float64]
+    rewards: NDArray[np.float64]
+    collapse: float | None
+
+
+@dataclass(frozen=True)
+class RewardState:
+    """What :class:`RewardRecoveryExplorer` shows.
+
+    Attributes
+    ----------
+    world : GridWorld
+    expert : ndarray of int, shape (S,)
+        The expert's policy.
+    edited_cells : tuple of int
+        States where the expert differs from the optimal policy.
+    result : IRLResult or ErratumResult
+        The recovered reward (``result.reward``) and the true margins of the expert under it
+        (``result.margins``, ``result.expert_is_optimal``).
+    formulation : str
+    comparison : IRLResult or None
+        With ``formulation="dense"``: the sparse LP's answer, for comparison.
+    sweep : LambdaSweep or None
+        The last sweep, if it was computed for these settings.
+    """
+
+    world: Any
+    expert: NDArray[np.int_]
+    edited_cells: tuple
+    result: Any
+    formulation: str
+    comparison: Any
+    sweep: LambdaSweep | None
+    sweep_key: tuple
+
+    @property
+    def l1_norm(self) -> float:
+        """||R||_1 of the recovered reward."""
+        return float(np.abs(self.result.reward).sum())
+
+    @property
+    def n_nonzero(self) -> int:
+        """The number of states with |R_s| > 1e-6."""
+        return int((np.abs(self.result.reward) > NONZERO_TOL).sum())
+
+
+class RewardRecoveryExplorer(Explorer):
+    """Finite LP-IRL on the grid world, live.
+
+    Parameters
+    ----------
+    n, noise, gamma, goal_row, goal_col
+        The :class:`~lpirl_teach.envs.gridworld.GridWorld` (1 <= n <= 15 here).
+    l1_penalty, r_max
+        lambda and R_max of eq. (lp-irl-finite) (paper convention: no factor gamma).
+    expert : {"optimal", "edited"}
+        The optimal policy (policy iteration), or the optimal policy with ``edits`` applied.
+    edits : tuple of ((row, col), action)
+        The student's changes to the expert (see :meth:`edit_expert`).
+    formulation : {"sparse", "dense", "lecture erratum"}
+    erratum_action : int
+        The action whose matrix the erratum puts in place of P_pi.
+    sweep_max : float
+        The largest lambda of the sweep.
+
+    Examples
+    --------
+    >>> explorer = RewardRecoveryExplorer()
+    >>> explorer.result.result.expert_is_optimal
+    True
+    >>> explorer.update(l1_penalty=4.0)
+    True
+    >>> bool(np.allclose(explorer.result.result.reward, explorer.result.world.reward, atol=1e-6))
+    True
+    >>> explorer.update(goal_col=7)
+    False
+    >>> explorer.message
+    'goal=(0, 7) is outside the 5 x 5 grid (rows and cols 0..4)'
+    """
+
+    DEFAULTS = {
+        "n": 5, "noise": 0.3, "gamma": 0.9, "goal_row": 0, "goal_col": 4,
+        "l1_penalty": 1.05, "r_max": 1.0, "expert": "optimal", "edits": (),
+        "formulation": "sparse", "erratum_action": 0, "sweep_max": 12.0,
+    }
+    FIGSIZE = (10.0, 7.6)
+
+    def __init__(self, *, sweep: bool = True, **settings: Any) -> None:
+        self._sweep: LambdaSweep | None = None
+        self._expert_cache: dict = {}
+        self._progress: Callable[[float], None] | None = None
+        super().__init__(**settings)
+        if sweep:
+            self.run_sweep()
+
+    # --- computing ----------------------------------------------------------------------
+    def _adjust(self, candidate: dict[str, Any], changed: Mapping[str, Any]) -> dict[str, Any]:
+        from lpirl_teach.widgets.planning import _follow_corner
+
+        candidate = _follow_corner(self.settings, candidate, changed)
+        if "edits" in changed and "expert" not in changed and changed["edits"]:
+            candidate = {**candidate, "expert": "edited"}
+        return candidate
+
+    def _optimal_policy(self, world) -> NDArray[np.int_]:
+        from lpirl_teach.planning import policy_iteration
+
+        key = (world.n, world.noise, world.gamma, world.goal)
+        if key not in self._expert_cache:
+            self._expert_cache = {key: policy_iteration(world.mdp).policy}
+        return self._expert_cache[key]
+
+    def _expert(self, world, settings: Mapping[str, Any]) -> tuple[NDArray[np.int_], tuple]:
+        from lpirl_teach.envs.gridworld import Action
+
+        if settings["expert"] not in EXPERTS:
+            raise ValueError(f"expert must be one of {EXPERTS}, got {settings['expert']!r}")
+        policy = self._optimal_policy(world).copy()
+        if settings["expert"] == "optimal":
+            return policy, ()
+        for cell, action in settings["edits"]:
+            row, col = cell
+            if not (0 <= row < world.n and 0 <= col < world.n):
+                continue  # an edit of a cell the grid no longer has
+            policy[world.state(row, col)] = int(Action(action))
+        optimal = self._optimal_policy(world)
+        return policy, tuple(int(s) for s in np.flatnonzero(policy != optimal))
+
+    def _sweep_key(self, world, expert, r_max: float) -> tuple:
+        return (world.n, world.noise, world.gamma, world.goal, expert.tobytes(), r_max)
+
+    def _compute(self, settings: Mapping[str, Any]) -> RewardState:
+        from lpirl_teach.irl.finite import lp_irl
+        from lpirl_teach.irl.lecture_erratum import erratum_lp_irl
+        from lpirl_teach.mdp import check_nonnegative
+
+        world = grid_world_from(settings, max_n=MAX_N)
+        lam = check_nonnegative("l1_penalty (lambda)", settings["l1_penalty"])
+        r_max = check_nonnegative("r_max", settings["r_max"])
+        check_nonnegative("sweep_max", settings["sweep_max"])
+        if settings["formulation"] not in FORMULATIONS:
+            raise ValueError(f"formulation must be one of {FORMULATIONS}, got {settings['formulation']!r}")
+        expert, edited = self._expert(world, settings)
+        comparison = None
+        if settings["formulation"] == "lecture erratum":
+            action = check_int_range("erratum_action", settings["erratum_action"], 0, world.mdp.n_actions - 1)
+            result = erratum_lp_irl(world.mdp, expert, action=action, l1_penalty=lam, r_max=r_max)
+        elif settings["formulation"] == "dense":
+            result = lp_irl(world.mdp, expert, l1_penalty=lam, r_max=r_max, method="dense")
+            comparison = lp_irl(world.mdp, expert, l1_penalty=lam, r_max=r_max, method="sparse")
+        else:
+            result = lp_irl(world.mdp, expert, l1_penalty=lam, r_max=r_max, method="sparse")
+        key = self._sweep_key(world, expert, r_max)
+        sweep = self._sweep if self._sweep is not None and self._sweep.key == key else None
+        return RewardState(world=world, expert=expert, edited_cells=edited, result=result,
+                           formulation=settings["formulation"], comparison=comparison,
+                           sweep=sweep, sweep_key=key)
+
+    # --- the student's expert -------------------------------------------------------------
+    def edit_expert(self, row: int, col: int, action: int) -> bool:
+        """Make the expert take ``action`` in cell (row, col) (and switch to the edited expert).
+
+        Returns whether the change was accepted (see :meth:`update`).
+        """
+        from lpirl_teach.envs.gridworld import Action
+
+        try:
+            world = self.result.world
+            r = check_int_range("edit row", row, 0, world.n - 1)
+            c = check_int_range("edit col", col, 0, world.n - 1)
+            a = int(Action(check_int_range("edit action", action, 0, len(Action) - 1)))
+        except (TypeError, ValueError) as exc:
+            self.message = str(exc)
+            self._show_message()
+            return False
+        edits = tuple(e for e in self.settings["edits"] if tuple(e[0]) != (r, c)) + (((r, c), a),)
+        return self.update(edits=edits, expert="edited")
+
+    # --- the lambda sweep -----------------------------------------------------------------
+    def run_sweep(self, n_lambdas: int = 25, *, tol: float = 1e-3) -> LambdaSweep:
+        """Solve the LP over ``n_lambdas`` penalties in [0, sweep_max], then bisect the collapse.
+
+        The collapse point is the smallest lambda from which R = 0 is the optimum; it is found
+        to ``tol`` by bisection between the last grid point with R != 0 and the first with
+        R = 0. Uses the sparse LP (the formulation toggle does not apply). Progress goes to the
+        widget's progress bar; calling it again recomputes.
+        """
+        from lpirl_teach.irl.finite import lp_irl
+
+        state = self.result
+        world, expert, r_max = state.world, state.expert, float(self.settings["r_max"])
+        lambdas = list(np.linspace(0.0, float(self.settings["sweep_max"]), int(n_lambdas)))
+        n_bisect = int(np.ceil(np.log2(max(self.settings["sweep_max"], tol) / tol)))
+        total = len(lambdas) + n_bisect
+
+        def solve(lam: float) -> NDArray[np.float64]:
+            return lp_irl(world.mdp, expert, l1_penalty=lam, r_max=r_max, method="sparse").reward
+
+        rewards, done = [], 0
+        for lam in lambdas:
+            rewards.append(solve(lam))
+            done += 1
+            self._report_progress(done / total)
+        # Past sweep_max the reward may still be non-zero (larger grids have larger margins):
+        # double the largest lambda until R = 0, at most MAX_DOUBLINGS times.
+        doublings = 0
+        while np.any(np.abs(rewards[-1]) > NONZERO_TOL) and doublings < MAX_DOUBLINGS and lambdas[-1] > 0:
+            lambdas.append(2.0 * lambdas[-1])
+            rewards.append(solve(lambdas[-1]))
+            doublings += 1
+            total += 1
+            done += 1
+            self._report_progress(done / total)
+        zero = [bool(np.all(np.abs(r) <= NONZERO_TOL)) for r in rewards]
+        collapse = None
+        if zero[-1]:
+            first = len(zero) - 1
+            while first > 0 and zero[first - 1]:
+                first -= 1
+            if first == 0:
+                collapse = 0.0
+            else:
+                low, high = lambdas[first - 1], lambdas[first]
+                extra = []
+                while high - low > tol:
+                    mid = 0.5 * (low + high)
+                    r = solve(mid)
+                    extra.append((mid, r))
+                    done += 1
+                    self._report_progress(min(done / total, 1.0))
+                    if np.all(np.abs(r) <= NONZERO_TOL):
+                        high = mid
+                    else:
+                        low = mid
+                collapse = float(high)
+                pairs = sorted(list(zip(lambdas, rewards)) + extra, key=lambda p: p[0])
+                lambdas, rewards = [p[0] for p in pairs], [p[1] for p in pairs]
+        self._report_progress(1.0)
+        self._sweep = LambdaSweep(key=state.sweep_key, lambdas=np.asarray(lambdas),
+                                  rewards=np.asarray(rewards), collapse=collapse)
+        self.result = RewardState(**{**state.__dict__, "sweep": self._sweep})
+        self._redraw_full()
+        self._refresh()
+        return self._sweep
+
+    def _report_progress(self, fraction: float) -> None:
+        if self._widgets is not None:
+            bar = self._widgets["progress"]
+            bar.value = int(round(100 * fraction))
+
+    # --- drawing ------------------------------------------------------------------------
+    def _titles(self, state: RewardState) -> dict[str, str]:
+        lam = state.result.l1_penalty
+        name = {"sparse": "sparse LP", "dense": "dense LP", "lecture erratum": "lecture's erratum"}
+        return {
+            "true": "True reward",
+            "recovered": f"Recovered R, $\\lambda$ = {lam:g} ({name[state.formulation]})",
+            "margins": "Expert's smallest margin (< 0: not optimal)",
+        }
+
+    def _draw(self, state: RewardState) -> None:
+        from lpirl_teach.plotting.grid import plot_lambda_sweep, plot_values
+
+        axes = self.figure.subplots(2, 2)
+        (ax_true, ax_rec), (ax_margin, ax_sweep) = axes
+        titles = self._titles(state)
+        annotate = state.world.n <= ANNOTATE_MAX_N
+        plot_values(state.world, state.world.reward, ax_true, title=titles["true"], annotate=annotate)
+        plot_values(state.world, state.result.reward, ax_rec, title=titles["recovered"], annotate=annotate)
+        plot_values(state.world, _finite(state.result.min_margins), ax_margin, title=titles["margins"],
+                    cmap="RdBu", annotate=annotate)
+        update_heat_map(ax_margin, state.world, _finite(state.result.min_margins), title=titles["margins"],
+                        symmetric=True)
+        self._current_line = None
+        if state.sweep is not None:
+            plot_lambda_sweep(state.sweep.lambdas, state.sweep.rewards, ax_sweep,
+                              current=state.result.l1_penalty, true_reward=state.world.reward)
+            self._current_line = ax_sweep.get_lines()[-1]
+        else:
+            ax_sweep.set_axis_off()
+            ax_sweep.text(0.5, 0.5, "lambda sweep: press 'run lambda sweep'\n(it is redone for new settings)",
+                          ha="center", va="center", transform=ax_sweep.transAxes, gid="sweep-hint")
+        self._drawn = {"world": state.world, "sweep": state.sweep,
+                       "axes": (ax_true, ax_rec, ax_margin, ax_sweep)}
+
+    def _redraw_full(self) -> None:
+        self._drawn = None
+        self._redraw(self.result)
+
+    def _update_artists(self, state: RewardState) -> bool:
+        drawn = getattr(self, "_drawn", None)
+        if drawn is None or layout_key(drawn["world"]) != layout_key(state.world):
+            return False
+        if state.sweep is not None and drawn["sweep"] is not state.sweep:
+            return False  # a new sweep: draw its panel afresh
+        ax_true, ax_rec, ax_margin, ax_sweep = drawn["axes"]
+        titles = self._titles(state)
+        update_heat_map(ax_true, state.world, state.world.reward, title=titles["true"])
+        update_heat_map(ax_rec, state.world, state.result.reward, title=titles["recovered"])
+        update_heat_map(ax_margin, state.world, _finite(state.result.min_margins), title=titles["margins"],
+                        symmetric=True)
+        if drawn["sweep"] is not None:
+            # Settings changed since the sweep: keep its panel, say that it is out of date.
+            ax_sweep.set_title(r"Recovered reward against $\lambda$" if state.sweep is not None
+                               else "sweep out of date: press 'run lambda sweep'",
+                               color="black" if state.sweep is not None else "#b00020")
+        if self._current_line is not None:
+            lam = state.result.l1_penalty
+            self._current_line.set_xdata([lam, lam])
+            legend = ax_sweep.get_legend()
+            if legend is not None:
+                for text in legend.get_texts():
+                    if text.get_text().startswith(r"$\lambda = "):
+                        text.set_text(rf"$\lambda = {lam:g}$")
+        return True
+
+    def summary(self) -> str:
+        s = self.result
+        r = s.result
+        lines = [
+            f"{s.world.n} x {s.world.n} grid, noise {s.world.noise:g}, gamma {s.world.gamma:g}, goal {s.world.goal}; "
+            f"expert: {self.settings['expert']}"
+            + (f" ({len(s.edited_cells)} cells differ from the optimal policy)" if s.edited_cells else ""),
+            f"lambda = {r.l1_penalty:g}, R_max = {r.r_max:g}, formulation: {s.formulation}",
+            f"||R||_1 = {_rounded(s.l1_norm)}, non-zero states: {s.n_nonzero}, "
+            f"argmax R at cell {s.world.coords(int(np.argmax(r.reward)))}",
+            f"objective = {_rounded(r.objective)}; expert optimal under the recovered reward: "
+            f"{'yes' if r.expert_is_optimal else 'NO'} (smallest margin {_rounded(float(r.margins.min()))})",
+        ]
+        if s.formulation == "dense" and s.comparison is not None:
+            lines.append(
+                f"dense vs sparse: objectives {_rounded(r.objective)} and {_rounded(s.comparison.objective)}, "
+                f"max |R_dense - R_sparse| = {_rounded(float(np.abs(r.reward - s.comparison.reward).max()), 4)}"
+            )
+        if s.formulation == "lecture erratum":
+            lines.append(
+                f"the erratum LP believed every margin >= 0: {'yes' if r.believed_optimal else 'no'}; "
+                f"the true margins (with P_pi) say the expert is {'optimal' if r.expert_is_optimal else 'NOT optimal'}"
+            )
+        if s.sweep is not None:
+            where = "not within the sweep" if s.sweep.collapse is None else f"lambda = {_rounded(s.sweep.collapse, 3)}"
+            lines.append(f"R collapses to 0 from {where}")
+        else:
+            lines.append("lambda sweep: not run for these settings")
+        return "\n".join(lines)
+
+    # --- widgets ------------------------------------------------------------------------
+    def _controls(self, widgets) -> dict[str, Any]:
+        from lpirl_teach.envs.gridworld import Action
+
+        s = self.settings
+        style = {"description_width": "initial"}
+        return {
+            "l1_penalty": widgets.FloatSlider(value=s["l1_penalty"], min=0.0, max=12.0, step=0.05,
+                                              description="lambda", continuous_update=False),
+            "r_max": widgets.FloatText(value=s["r_max"], step=0.5, description="R_max", style=style),
+            "formulation": widgets.ToggleButtons(options=list(FORMULATIONS), value=s["formulation"],
+                                                 description="formulation"),
+            "noise": widgets.FloatText(value=s["noise"], step=0.05, description="noise", style=style),
+            "gamma": widgets.FloatSlider(value=s["gamma"], min=0.0, max=0.99, step=0.01,
+                                         description="gamma", continuous_update=False),
+            "n": widgets.IntText(value=s["n"], description="grid size n", style=style),
+            "goal_row": widgets.IntText(value=s["goal_row"], description="goal row", style=style),
+            "goal_col": widgets.IntText(value=s["goal_col"], description="goal col", style=style),
+            "expert": widgets.ToggleButtons(options=list(EXPERTS), value=s["expert"], description="expert"),
+            "erratum_action": widgets.Dropdown(options=[(a.name, int(a)) for a in Action],
+                                               value=s["erratum_action"], description="erratum P_a"),
+            "sweep_max": widgets.FloatText(value=s["sweep_max"], description="sweep up to lambda", style=style),
+        }
+
+    def _control_value(self, name: str) -> Any:
+        return self.settings[name]
+
+    def _extra_widgets(self, widgets, controls: dict[str, Any]) -> list:
+        from lpirl_teach.envs.gridworld import Action
+
+        progress = widgets.IntProgress(value=0, min=0, max=100, description="sweep")
+        run = widgets.Button(description="run lambda sweep", icon="play")
+        run.on_click(lambda _: self.run_sweep())
+        row = widgets.IntText(value=0, description="edit row", layout=widgets.Layout(width="10em"))
+        col = widgets.IntText(value=0, description="edit col", layout=widgets.Layout(width="10em"))
+        action = widgets.ToggleButtons(options=[(a.arrow, int(a)) for a in Action], value=int(Action.UP),
+                                       style={"button_width": "2.5em"})
+        apply = widgets.Button(description="set expert's action")
+        apply.on_click(lambda _: self.edit_expert(row.value, col.value, action.value))
+        reset = widgets.Button(description="reset expert")
+        reset.on_click(lambda _: self.update(expert="optimal", edits=()))
+        self._pending_progress = progress
+        return [widgets.HBox([run, progress]), widgets.HBox([row, col, action, apply, reset])]
+
+    def _build_widgets(self) -> None:
+        super()._build_widgets()
+        self._widgets["progress"] = self._pending_progress
+
+
+def _finite(x: NDArray[np.float64]) -> NDArray[np.float64]:
+    """min_margins is +inf where a state has no other action to compare (never in the grid
+    world, which has four); show 0 there."""
+    return np.where(np.isfinite(x), x, 0.0)
+
+
+def _rounded(x: float, digits: int = 6) -> float:
+    return float(np.round(x, digits) + 0.0)
