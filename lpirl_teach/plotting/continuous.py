@@ -61,6 +61,7 @@ def plot_reward_curve(
     title: str | None = None,
     label: str = r"recovered $R(x) = \theta \cdot \phi(x)$",
     xlabel: str = "position x",
+    legend_loc: str = "best",
 ) -> Axes:
     """A recovered reward as a function of one coordinate, the true reward on a twin axis.
 
@@ -81,7 +82,7 @@ def plot_reward_curve(
         twin.plot(np.asarray(x), np.asarray(true_reward), color="C3", lw=1.2, ls="--", label="true reward")
         twin.set_ylabel("true reward", color="C3")
         lines = ax.get_lines()[:1] + twin.get_lines()
-        ax.legend(lines, [l.get_label() for l in lines], loc="upper left", fontsize=8)
+        ax.legend(lines, [l.get_label() for l in lines], loc=legend_loc, fontsize=8)
     ax.set_title(title or "Recovered reward")
     return ax
 
