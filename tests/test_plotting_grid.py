@@ -202,6 +202,9 @@ def test_animation_has_one_frame_per_lambda_and_renders_statically():
     frame = np.asarray(image.get_array())
     assert tuple(int(i) for i in np.unravel_index(np.argmax(frame), frame.shape)) == world.goal
     assert "1 non-zero" in fig.axes[0].get_title()
+    legend = [t.get_text() for t in fig.axes[1].get_legend().get_texts()]
+    assert r"current $\lambda$" in legend  # the moving line's label names no fixed value
+    np.testing.assert_allclose(fig.axes[1].get_lines()[-1].get_xdata(), [1.0, 1.0])
     html = anim.to_jshtml()
     assert html.count("frames[") >= 3
     with pytest.raises(ValueError, match="one column per state"):

@@ -405,11 +405,16 @@ def plot_lambda_sweep(
     ax.set_xlabel(r"L1 penalty $\lambda$")
     ax.set_ylabel("L1 norm")
     ax.set_ylim(bottom=0)
+    _sweep_legend(ax, twin)
+    ax.set_title(r"Recovered reward against $\lambda$")
+    return ax
+
+
+def _sweep_legend(ax: Axes, twin: Axes) -> None:
+    """One legend for the curves of both y axes."""
     handles, labels = ax.get_legend_handles_labels()
     h2, l2 = twin.get_legend_handles_labels()
     ax.legend(handles + h2, labels + l2, fontsize=8, loc="upper right")
-    ax.set_title(r"Recovered reward against $\lambda$")
-    return ax
 
 
 def lambda_sweep_animation(
@@ -465,6 +470,9 @@ def lambda_sweep_animation(
     fig.colorbar(image, ax=ax_grid, fraction=0.046, pad=0.04, label="reward")
     plot_lambda_sweep(lam, rew, ax_sweep, current=lam[0], true_reward=world.reward)
     marker = ax_sweep.get_lines()[-1]  # the "current" line drawn last by plot_lambda_sweep
+    marker.set_label(r"current $\lambda$")  # it moves, so its label must not name a value
+    twin = next(a for a in fig.axes if a is not ax_sweep and ax_sweep.get_shared_x_axes().joined(a, ax_sweep))
+    _sweep_legend(ax_sweep, twin)
     fig.tight_layout()
 
     def update(i: int):
