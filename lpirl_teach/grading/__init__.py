@@ -12,6 +12,6 @@ use the reference package as the oracle and judge properties, never code.
 """
 
 from lpirl_teach.grading.core import ASSIGNMENTS, PUBLIC_SEED, Assignment, Question, Verdict, check, get_question
-from lpirl_teach.grading import finite_checks  # noqa: F401  (registers hw1 and hw2)
+from lpirl_teach.grading import finite_checks, large_checks  # noqa: F401  (register hw1-hw3)
 
 __all__ = ["ASSIGNMENTS", "PUBLIC_SEED", "Assignment", "Question", "Verdict", "check", "get_question"]

@@ -53,7 +53,7 @@ class GradeRow:
 
     file: str
     sha256: str
-    status: str                       # graded | partial | timeout | crashed | invalid | empty
+    status: str                       # graded | timeout | crashed | invalid | empty | tampered
     points: dict[str, float]
     max_total: float
     seconds: float
@@ -131,20 +131,24 @@ def _judge_records(assignment: Assignment, seed: int, workdir: Path,
             notes.append(f"{q.name}: {missing[q.name]} is not defined")
             continue
         cases = q.cases(seed)
-        failures = []
+        failures: dict[str, tuple[str, list[int]]] = {}   # tag -> (first message, cases)
+
+        def fail(tag: str, k: int, message: str) -> None:
+            failures.setdefault(tag, (message, []))[1].append(k)
+
         for k, case in enumerate(cases):
             r = by_case.get((q.name, k))
             if r is None:
-                failures.append(f"case {k} not run")
+                fail("not run", k, "")
                 continue
             if "error" in r:
-                failures.append(f"case {k}: {q.symbol} raised {r['error']}")
+                fail("raised", k, f"{q.symbol} raised {r['error']}")
                 continue
             if r.get("none"):
                 output = None
             elif "type" in r:
                 hint = " (a cvxpy Variable? return its .value)" if r.get("has_value") else ""
-                failures.append(f"case {k}: {q.symbol} returned a {r['type']}, not numbers{hint}")
+                fail("type", k, f"{q.symbol} returned a {r['type']}, not numbers{hint}")
                 continue
             else:
                 arr = np.load(workdir / r["file"], allow_pickle=False)
@@ -153,9 +157,14 @@ def _judge_records(assignment: Assignment, seed: int, workdir: Path,
             if verdict.passed:
                 points[q.name] += q.points_per_case
             else:
-                failures.append(f"case {k} [{verdict.mistake}]: {verdict.message}")
+                fail(verdict.mistake, k, verdict.message)
         if failures:
-            notes.append(f"{q.name}: " + " | ".join(failures))
+            # One line per kind of failure: its cases, and the message of the first of them.
+            parts = []
+            for tag, (message, ks) in failures.items():
+                which = f"case{'s' if len(ks) > 1 else ''} {', '.join(map(str, ks))}"
+                parts.append(f"{which} [{tag}]" + (f": {message}" if message else ""))
+            notes.append(f"{q.name} ({points[q.name]:g}/{q.points:g}): " + " | ".join(parts))
     return points, notes
 
 

@@ -107,8 +107,10 @@ class Question:
             return student
         if not callable(student):
             raise TypeError(f"{self.symbol} must be a function, got {type(student).__name__}")
+        # Only the arguments the case has: a case may leave out an optional one (its default
+        # is then part of what is checked).
         args = [np.array(case[k], copy=True) if isinstance(case[k], np.ndarray) else case[k]
-                for k in self.arg_names]
+                for k in self.arg_names if k in case]
         return student(*args)
 
 
@@ -198,7 +200,7 @@ def check(assignment: str, question: str, student: Any, case: int | None = None,
     Examples
     --------
     >>> import lpirl_teach.grading
-    >>> check("hw1_values", "q1", lambda P, R, gamma, policy: np.zeros(len(R)), case=0)
+    >>> check("hw1_values", "q1", lambda P, R, gamma, policy: np.zeros(len(R)), case=0)  # doctest: +ELLIPSIS
     Traceback (most recent call last):
     ...
     AssertionError: hw1_values q1, case 0: ...
