@@ -303,7 +303,7 @@ def as_mdp(P: object, gamma: object = None, *, R: ArrayLike | None = None) -> Fi
 
 
 def policy_transition_matrix(P: Transitions, policy: NDArray[np.int_]):
-    """P_pi: the matrix whose row ``s`` is row ``s`` of P_{pi(s)}.
+    """P_pi: the matrix whose row ``s`` is row ``s`` of P_{pi(s)} (eq. (p-pi), ``book/02_rl_review.md``).
 
     This is the matrix written P_{a1} in Ng & Russell (2000) after they rename the actions so
     that pi(s) = a1 everywhere. It is *not* the whole matrix of any single action unless the

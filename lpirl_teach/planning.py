@@ -137,6 +137,8 @@ def q_values(mdp: FiniteMDP, V: ArrayLike, R: ArrayLike | None = None) -> NDArra
 def greedy_policy(mdp: FiniteMDP, V: ArrayLike, R: ArrayLike | None = None) -> NDArray[np.int_]:
     """The greedy policy argmax_a Q(a, s), ties broken towards the lowest action index.
 
+    Greedy with respect to V* it is optimal (eq. (bellman-optimality) of the RL review).
+
     >>> mdp = FiniteMDP([np.eye(2), [[0.0, 1.0], [1.0, 0.0]]], R=[0.0, 1.0], gamma=0.5)
     >>> greedy_policy(mdp, [1.0, 2.0])
     array([1, 0])
@@ -247,6 +249,9 @@ def policy_iteration(
     max_iter: int = 10_000,
 ) -> PlanningResult:
     """Exact policy iteration: evaluate by a linear solve, improve greedily, until stable.
+
+    Evaluation is eq. (policy-evaluation), improvement eq. (policy-improvement) of
+    ``book/02_rl_review.md``.
 
     The improvement step keeps the current action when it is tied with the best (within
     1e-12 relative), so the algorithm cannot cycle between tied policies.

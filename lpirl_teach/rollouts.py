@@ -72,6 +72,8 @@ def sample_trajectories(
 ) -> Trajectories:
     """Roll out a deterministic policy ``n_trajectories`` times for ``horizon`` steps.
 
+    Samples eq. (trajectory) of ``book/02_rl_review.md``: a_t = pi(s_t), s_{t+1} ~ P_{a_t}(s_t, .).
+
     Parameters
     ----------
     mdp : FiniteMDP
@@ -128,6 +130,8 @@ def sample_trajectories(
 
 def discounted_sums(values: ArrayLike, gamma: float) -> NDArray[np.float64]:
     """sum_t gamma^t x_t along axis 1 of ``values`` of shape (m, T) or (m, T, d).
+
+    The (truncated) return of eq. (return) in ``book/02_rl_review.md``.
 
     With per-state rewards this is the discounted return of each trajectory; with per-state
     features phi(s_t) of shape (m, T, d) it is each trajectory's discounted feature sum, whose

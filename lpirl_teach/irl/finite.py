@@ -15,7 +15,8 @@ such R (R = 0 is always one) the paper picks, by linear programming (eq. (lp-irl
 
 The margins carry no factor gamma, as in the paper. The lecture's eq. (18) and (26) put a gamma
 in front of the margins; dividing that objective by gamma shows that the lecture's problem with
-penalty lambda_lecture is the paper's with lambda = lambda_lecture / gamma (same maximiser).
+penalty lambda_lecture is the paper's with lambda = lambda_lecture / gamma (same maximiser;
+eq. (lambda-lecture)).
 
 Two formulations reach the same optimum:
 
@@ -135,6 +136,8 @@ def _other_action_mask(policy: NDArray[np.int_], n_actions: int) -> NDArray[np.b
 def margin_matrices(P, policy: ArrayLike, gamma: float | None = None) -> NDArray[np.float64]:
     """G[a] = (P_pi - P_a)(I - gamma P_pi)^{-1}, with its rows where a = pi(s) set to zero.
 
+    Eq. (margin-matrix) of ``book/04_lp_irl_finite.md``.
+
     ``G[a] @ R`` is the vector of margins of the expert's action over ``a`` under reward R
     (eq. (irl-optimality) of ``book/04_lp_irl_finite.md``). Dense: for teaching and small S.
 
@@ -173,6 +176,8 @@ def margin_matrices(P, policy: ArrayLike, gamma: float | None = None) -> NDArray
 def irl_margins(P, policy: ArrayLike, reward: ArrayLike, gamma: float | None = None) -> NDArray[np.float64]:
     """margin(a, s) = [(P_pi - P_a) V^pi]_s under ``reward``; zero where a = pi(s).
 
+    The Q-value gap of eq. (q-gap) of ``book/04_lp_irl_finite.md`` divided by gamma.
+
     Computed with a linear solve (sparse where P is sparse), never with the inverse.
 
     Returns
@@ -204,6 +209,8 @@ def objective_value(
 ) -> float:
     """sum_s min_{a != pi(s)} margins[a, s] - l1_penalty * ||reward||_1 (the LP's objective).
 
+    Eq. (margin-objective) minus the penalty, as in eq. (lp-irl-finite).
+
     >>> objective_value(np.array([[0.0, 2.0], [1.0, 0.0]]), [0, 1], [0.5, -0.5], 1.0)
     2.0
     """
@@ -221,6 +228,8 @@ def finite_lp_problem(
     r_max: float = 1.0,
 ):
     """The textbook LP of eq. (lp-irl-finite) as a :class:`cvxpy.Problem`, for reading.
+
+    cvxpy performs the epigraph step of eq. (lp-epigraph) itself.
 
     Variables (in ``problem.var_dict``): ``"R"`` of shape (S,), the reward, and ``"t"`` of
     shape (S,), the smallest margin at each state. The min in the objective is written the
@@ -272,7 +281,7 @@ def _solve_dense(mdp, policy, l1_penalty, r_max) -> tuple[NDArray[np.float64], s
 
 
 def _solve_sparse(mdp, policy, l1_penalty, r_max) -> tuple[NDArray[np.float64], str]:
-    """The LP without the inverse. Variables x = [V, t, R+, R-], each of length S.
+    """The LP without the inverse (eq. (lp-sparse)). Variables x = [V, t, R+, R-], each of length S.
 
     minimise   -sum(t) + l1_penalty * sum(R+ + R-)
     subject to (I - gamma P_pi) V - R+ + R- = 0          (the Bellman equations of pi)
