@@ -11,3 +11,7 @@ parts:
       - file: book/07_errata
       - file: book/08_references
       - file: book/09_api
+  - caption: Labs
+    chapters:
+      - file: notebooks/01_planning_explorer
+      - file: notebooks/02_reward_recovery_explorer
