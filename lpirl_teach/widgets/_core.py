@@ -123,7 +123,8 @@ class Explorer:
         self._background = None
         #: Axes painted whole on every frame (their ticks change with the data).
         self._whole_axes: list = []
-        initial = {**self.DEFAULTS, **settings}
+        self.settings = dict(self.DEFAULTS)
+        initial = self._adjust({**self.DEFAULTS, **settings}, settings)
         self.result = self._compute(initial)  # bad initial settings raise: a programming error
         self.settings = initial
         self._redraw(self.result)

@@ -1,0 +1,262 @@
+"""Headless tests of the widget explorers: set a value from Python, check what the figure shows.
+
+The explorers are driven through ``update(**settings)`` (what the controls call) and through
+their ipywidgets controls; the assertions are about the mathematics of what is shown (the
+argmax of a reward follows the goal, a larger penalty shrinks ||R||_1, the erratum's reward
+fails the true optimality test) and about the contract of a live widget (a bad value leaves
+the last good figure and says why).
+"""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from lpirl_teach import GridWorld, lp_irl, policy_iteration
+from lpirl_teach.irl.finite import irl_margins
+from lpirl_teach.irl.lecture_erratum import erratum_lp_irl, erratum_margin_matrices
+from lpirl_teach.planning import optimal_actions
+from lpirl_teach.solver_output import silence_highs_banner
+from lpirl_teach.widgets import PlanningExplorer, RewardRecoveryExplorer
+
+silence_highs_banner()
+
+
+# --- the lecture's erratum ----------------------------------------------------------------
+@pytest.fixture(scope="module")
+def world_and_expert():
+    world = GridWorld(n=5)
+    return world, policy_iteration(world.mdp).policy
+
+
+@pytest.mark.parametrize("action", range(4))
+def test_erratum_lp_satisfies_its_own_constraints_but_not_the_true_ones(world_and_expert, action):
+    world, expert = world_and_expert
+    wrong = erratum_lp_irl(world.mdp, expert, action=action, l1_penalty=0.0)
+    G = erratum_margin_matrices(world.mdp, expert, action=action)
+    assert np.all(G @ wrong.reward >= -1e-7)  # feasible for the LP it solved
+    assert wrong.believed_optimal
+    # ...but under the correct P_pi the expert is not optimal (lambda = 0: R is not 0)
+    assert not wrong.expert_is_optimal
+    np.testing.assert_allclose(wrong.margins, irl_margins(world.mdp, expert, wrong.reward), atol=1e-9)
+
+
+def test_erratum_is_harmless_for_a_constant_policy():
+    """When pi takes action b everywhere, P_b = P_pi and the erratum is the correct LP."""
+    world = GridWorld(n=3)
+    policy = np.full(world.n_states, 1)
+    wrong = erratum_lp_irl(world.mdp, policy, action=1, l1_penalty=0.5)
+    right = lp_irl(world.mdp, policy, l1_penalty=0.5)
+    assert wrong.objective == pytest.approx(right.objective, abs=1e-6)
+
+
+def test_erratum_bad_action_names_the_argument(world_and_expert):
+    world, expert = world_and_expert
+    with pytest.raises(ValueError, match=r"action must be in 0..3, got 4"):
+        erratum_lp_irl(world.mdp, expert, action=4)
+    with pytest.raises(TypeError, match="action must be an integer"):
+        erratum_lp_irl(world.mdp, expert, action=1.5)
+
+
+# --- explorer 1: planning -----------------------------------------------------------------
+def test_planning_goal_moves_the_argmax_of_the_values():
+    explorer = PlanningExplorer(n=5)
+    assert explorer.update(goal_row=3, goal_col=1)
+    state = explorer.result
+    assert state.world.goal == (3, 1)
+    assert int(np.argmax(state.values)) == state.world.state(3, 1)
+
+
+def test_planning_last_step_is_optimal_and_steps_increase():
+    explorer = PlanningExplorer(n=5, gamma=0.8)
+    final = explorer.result
+    # greedy policy of the converged values: every drawn action is among the optimal ones
+    mask = optimal_actions(final.world.mdp, tol=1e-4)
+    assert np.all(mask[np.arange(final.world.n_states), final.policy])
+    # value iteration from 0 with a reward >= 0 is monotone: V_k <= V_{k+1}
+    previous = None
+    for k in (0, 1, 2, 5, 10):
+        assert explorer.update(step=k)
+        assert explorer.result.step == k
+        if previous is not None:
+            assert np.all(explorer.result.values >= previous - 1e-12)
+        previous = explorer.result.values
+    assert np.all(explorer.result.values <= final.values + 1e-9)
+
+
+def test_planning_larger_discount_raises_the_start_value():
+    explorer = PlanningExplorer(n=5, gamma=0.5)
+    low = explorer.result.values[explorer.result.world.start_state]
+    explorer.update(gamma=0.95)
+    assert explorer.result.values[explorer.result.world.start_state] > low
+
+
+def test_planning_grid_resize_keeps_the_goal_in_the_corner():
+    explorer = PlanningExplorer(n=5)
+    assert explorer.update(n=8)
+    assert explorer.result.world.goal == (0, 7)
+
+
+@pytest.mark.parametrize(
+    "bad, message",
+    [
+        ({"noise": 1.5}, "noise must be a probability in [0, 1], got 1.5"),
+        ({"n": 0}, "grid size n must be an integer from 1 to 20, got 0"),
+        ({"goal_row": 5}, "goal=(5, 4) is outside the 5 x 5 grid"),
+        ({"gamma": 1.0}, "gamma must be in [0, 1), got 1.0"),
+    ],
+)
+def test_planning_bad_value_keeps_the_last_good_figure(bad, message):
+    explorer = PlanningExplorer(n=5)
+    before_settings, before_png = dict(explorer.settings), explorer.png()
+    assert explorer.update(**bad) is False
+    assert message in explorer.message
+    assert explorer.settings == before_settings
+    assert explorer.png() == before_png
+    assert explorer.update(noise=0.2)  # and the next good value is taken
+    assert explorer.message == ""
+    assert explorer.png() != before_png
+
+
+# --- explorer 2: reward recovery ----------------------------------------------------------
+def test_reward_larger_penalty_gives_smaller_l1_norm():
+    explorer = RewardRecoveryExplorer(sweep=False)
+    norms = []
+    for lam in (0.0, 0.5, 1.05, 2.0, 4.0, 9.0):
+        assert explorer.update(l1_penalty=lam)
+        assert explorer.result.result.expert_is_optimal
+        norms.append(explorer.result.l1_norm)
+    assert all(a >= b - 1e-6 for a, b in zip(norms, norms[1:]))
+    assert norms[0] > norms[-1]
+    assert norms[-1] == pytest.approx(0.0, abs=1e-6)  # lambda = 9: R = 0
+
+
+def test_reward_changed_goal_moves_the_argmax_of_true_and_recovered_reward():
+    explorer = RewardRecoveryExplorer(sweep=False, l1_penalty=4.0)
+    assert explorer.update(goal_row=2, goal_col=1)
+    state = explorer.result
+    goal = state.world.state(2, 1)
+    assert int(np.argmax(state.world.reward)) == goal
+    assert int(np.argmax(state.result.reward)) == goal
+    assert state.result.expert_is_optimal
+
+
+def test_reward_formulations_dense_equals_sparse_and_erratum_fails():
+    explorer = RewardRecoveryExplorer(sweep=False, l1_penalty=1.05)
+    assert explorer.update(formulation="dense")
+    state = explorer.result
+    assert state.result.method == "dense" and state.comparison.method == "sparse"
+    assert state.result.objective == pytest.approx(state.comparison.objective, abs=1e-6)
+    assert "dense vs sparse" in explorer.summary()
+    assert explorer.update(formulation="lecture erratum", erratum_action=2)
+    state = explorer.result
+    assert state.result.believed_optimal and not state.result.expert_is_optimal
+    assert "NOT optimal" in explorer.summary()
+    assert float(state.result.min_margins.min()) < 0  # the margins panel shows it
+
+
+def test_reward_edited_expert_is_explained():
+    explorer = RewardRecoveryExplorer(sweep=False, l1_penalty=0.5)
+    optimal = explorer.result.expert.copy()
+    world = explorer.result.world
+    cell = (2, 2)
+    new_action = (int(optimal[world.state(*cell)]) + 2) % 4
+    assert explorer.edit_expert(*cell, new_action)
+    state = explorer.result
+    assert explorer.settings["expert"] == "edited"
+    assert state.edited_cells == (world.state(*cell),)
+    assert int(state.expert[world.state(*cell)]) == new_action
+    # the LP always finds a reward (possibly 0) that makes the edited expert optimal
+    assert state.result.expert_is_optimal
+    assert explorer.edit_expert(9, 9, 0) is False and "edit row" in explorer.message
+    assert explorer.update(expert="optimal")
+    np.testing.assert_array_equal(explorer.result.expert, optimal)
+
+
+def test_reward_sweep_finds_the_collapse_point():
+    explorer = RewardRecoveryExplorer(sweep=False)
+    sweep = explorer.run_sweep(n_lambdas=9, tol=1e-2)
+    assert sweep.collapse is not None
+    state = explorer.result
+    assert state.sweep is sweep
+    assert np.all(np.diff(sweep.lambdas) >= 0)
+    above = lp_irl(state.world.mdp, state.expert, l1_penalty=sweep.collapse + 1e-3).reward
+    below = lp_irl(state.world.mdp, state.expert, l1_penalty=sweep.collapse - 2e-2).reward
+    assert np.abs(above).max() < 1e-6 < np.abs(below).max()
+    # a lambda change keeps the sweep; a new world makes it out of date
+    explorer.update(l1_penalty=2.0)
+    assert explorer.result.sweep is sweep
+    explorer.update(noise=0.2)
+    assert explorer.result.sweep is None
+    assert "not run for these settings" in explorer.summary()
+
+
+def test_reward_bad_values_show_message_and_keep_figure():
+    explorer = RewardRecoveryExplorer(sweep=False)
+    before = explorer.png()
+    for bad, message in [
+        ({"l1_penalty": -1.0}, "l1_penalty (lambda) must be a finite number >= 0, got -1.0"),
+        ({"r_max": float("nan")}, "r_max must be a finite number >= 0"),
+        ({"noise": 1.5}, "noise must be a probability in [0, 1], got 1.5"),
+        ({"n": 0}, "grid size n must be an integer from 1 to 15, got 0"),
+        ({"goal_col": -1}, "goal=(0, -1) is outside the 5 x 5 grid"),
+    ]:
+        assert explorer.update(**bad) is False, bad
+        assert message in explorer.message
+        assert explorer.png() == before
+
+
+def test_two_explorers_do_not_interfere():
+    first = RewardRecoveryExplorer(sweep=False, l1_penalty=0.0)
+    second = RewardRecoveryExplorer(sweep=False, l1_penalty=0.0)
+    png_first = first.png()
+    second.update(l1_penalty=4.0, goal_row=4)
+    assert first.settings["l1_penalty"] == 0.0 and first.result.world.goal == (0, 4)
+    assert first.png() == png_first
+    assert first.figure is not second.figure
+
+
+# --- the ipywidgets front end -------------------------------------------------------------
+def test_controls_drive_the_explorer_and_bad_values_show_in_the_widget():
+    explorer = PlanningExplorer(n=5)
+    box = explorer.widget
+    image = explorer._widgets["image"]
+    message = explorer._widgets["message"]
+    first = image.value
+    explorer.controls["goal_col"].value = 1  # as if the student typed it
+    assert explorer.result.world.goal == (0, 1)
+    assert image.value != first and message.value == ""
+    good = image.value
+    explorer.controls["noise"].value = 1.5
+    assert "noise must be a probability" in message.value
+    assert image.value == good
+    assert box.children  # the box holds controls, message, summary and image
+
+
+def test_reward_widget_sweep_button_and_progress():
+    explorer = RewardRecoveryExplorer(sweep=False)
+    explorer.widget
+    explorer.controls["l1_penalty"].value = 4.0
+    assert explorer.settings["l1_penalty"] == 4.0
+    explorer.run_sweep(n_lambdas=5, tol=0.05)
+    assert explorer._widgets["progress"].value == 100
+    assert "collapses to 0" in explorer._widgets["summary"].value
+
+
+def test_package_imports_and_explorers_run_without_ipywidgets():
+    code = (
+        "import sys\n"
+        "class Block:\n"
+        "    def find_spec(self, name, path=None, target=None):\n"
+        "        if name.split('.')[0] == 'ipywidgets': raise ImportError('blocked')\n"
+        "sys.meta_path.insert(0, Block())\n"
+        "import lpirl_teach, lpirl_teach.widgets\n"
+        "from lpirl_teach.widgets import PlanningExplorer\n"
+        "e = PlanningExplorer(n=3)\n"
+        "assert e.update(noise=0.1) and len(e.png()) > 1000\n"
+        "assert 'ipywidgets' not in sys.modules\n"
+    )
+    subprocess.run([sys.executable, "-c", code], check=True, timeout=120)
