@@ -7,7 +7,17 @@ explorers in one notebook never interfere. ``explorer.update(**settings)`` is th
 settings, the static twin the book shows.
 """
 
+from lpirl_teach.widgets.imitation import ImitationExplorer
+from lpirl_teach.widgets.large_state import LargeStateExplorer
 from lpirl_teach.widgets.planning import PlanningExplorer, value_iteration_animation
 from lpirl_teach.widgets.reward_recovery import RewardRecoveryExplorer
+from lpirl_teach.widgets.trajectories import TrajectoryExplorer
 
-__all__ = ["PlanningExplorer", "RewardRecoveryExplorer", "value_iteration_animation"]
+__all__ = [
+    "ImitationExplorer",
+    "LargeStateExplorer",
+    "PlanningExplorer",
+    "RewardRecoveryExplorer",
+    "TrajectoryExplorer",
+    "value_iteration_animation",
+]

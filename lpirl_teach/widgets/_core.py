@@ -100,6 +100,9 @@ class Explorer:
     #: Figure size in inches and the dpi of the PNG shown in the widget.
     FIGSIZE: tuple[float, float] = (10.0, 4.0)
     DPI: int = 72
+    #: Paint only the data over a cached background (see :meth:`png`); explorers whose every
+    #: update redraws the whole figure turn it off.
+    BLIT: bool = True
 
     def __init__(self, **settings: Any) -> None:
         from matplotlib.backends.backend_agg import FigureCanvasAgg
@@ -166,6 +169,14 @@ class Explorer:
         from PIL import Image
 
         canvas = self.figure.canvas
+        if not self.BLIT:
+            canvas.draw()
+            if self._layout_pending:
+                self.figure.set_layout_engine("none")
+                self._layout_pending = False
+            buffer = io.BytesIO()
+            Image.fromarray(np.asarray(canvas.buffer_rgba())).save(buffer, format="png", compress_level=1)
+            return buffer.getvalue()
         if self._background is None:
             canvas.draw()  # lays the figure out (constrained) with every artist visible
             if self._layout_pending:
@@ -291,9 +302,11 @@ class Explorer:
         message = widgets.HTML(layout=widgets.Layout(min_height="1.5em"))
         summary = widgets.HTML()
         image = widgets.Image(format="png")
+        log = widgets.Output()
         rows = [widgets.HBox(list(controls.values())[i : i + 3]) for i in range(0, len(controls), 3)]
-        box = widgets.VBox([*rows, *self._extra_widgets(widgets, controls), message, summary, image])
-        self._widgets = {"controls": controls, "message": message, "summary": summary, "image": image, "box": box}
+        box = widgets.VBox([*rows, *self._extra_widgets(widgets, controls), message, log, summary, image])
+        self._widgets = {"controls": controls, "message": message, "summary": summary, "image": image,
+                         "log": log, "box": box}
         self._refresh()
 
     def _on_change(self, name: str) -> Callable[[dict], None]:

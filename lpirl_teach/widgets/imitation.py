@@ -1,0 +1,112 @@
+"""Explorer 5: passive, interactive and active imitation side by side, and after a change.
+
+Controls: the number of expert demonstrations, their length, the seed, LP-IRL's penalty, and
+the noise of the *changed* world. Each change runs
+:func:`lpirl_teach.experiments.imitation.transfer_experiment`: behaviour cloning (passive),
+DAgger (interactive) and LP-IRL plus planning (active) learn from the same demonstrations in the
+original grid world, then act in the changed one -- the copied policies carried over cell by
+cell, LP-IRL's recovered reward re-planned in the new dynamics (``book/03_imitation_learning.md``).
+"""
+
+from __future__ import annotations
+
+from typing import Any, Mapping
+
+import numpy as np
+
+from lpirl_teach.widgets._core import Explorer, check_int_range, grid_world_from
+
+__all__ = ["ImitationExplorer"]
+
+#: The largest grid the live explorer accepts.
+MAX_N = 10
+
+
+class ImitationExplorer(Explorer):
+    """Behaviour cloning, DAgger and LP-IRL + planning, before and after the world changes.
+
+    Parameters
+    ----------
+    n, noise, gamma, goal_row, goal_col
+        The original :class:`~lpirl_teach.envs.gridworld.GridWorld` (1 <= n <= 10 here).
+    changed_noise : float
+        The noise of the changed world (same grid, goal and reward).
+    n_demonstrations : int
+        Expert trajectories m (each of ``horizon`` steps from the start cell).
+    horizon : int
+    seed : int
+    l1_penalty : float
+        LP-IRL's lambda (paper convention).
+
+    Examples
+    --------
+    >>> explorer = ImitationExplorer(n_demonstrations=5)
+    >>> r = explorer.result
+    >>> bool(np.all(r.returns_before <= r.optimal_return_before + 1e-9))
+    True
+    >>> explorer.update(changed_noise=2.0)
+    False
+    >>> explorer.message
+    'changed_noise must be a probability in [0, 1], got 2.0'
+    """
+
+    DEFAULTS = {"n": 5, "noise": 0.3, "gamma": 0.9, "goal_row": 0, "goal_col": 4, "changed_noise": 0.5,
+                "n_demonstrations": 10, "horizon": 20, "seed": 0, "l1_penalty": 4.0}
+    FIGSIZE = (10.0, 5.2)
+    BLIT = False
+
+    def _adjust(self, candidate: dict[str, Any], changed: Mapping[str, Any]) -> dict[str, Any]:
+        from lpirl_teach.widgets.planning import _follow_corner
+
+        return _follow_corner(self.settings, candidate, changed)
+
+    def _compute(self, settings: Mapping[str, Any]):
+        from lpirl_teach.envs.gridworld import GridWorld
+        from lpirl_teach.experiments.imitation import transfer_experiment
+        from lpirl_teach.mdp import check_nonnegative
+
+        world = grid_world_from(settings, max_n=MAX_N)
+        changed = float(settings["changed_noise"])
+        if not np.isfinite(changed) or not 0.0 <= changed <= 1.0:
+            raise ValueError(f"changed_noise must be a probability in [0, 1], got {settings['changed_noise']!r}")
+        changed_world = GridWorld(n=world.n, noise=changed, gamma=world.gamma, goal=world.goal)
+        m = check_int_range("n_demonstrations", settings["n_demonstrations"], 1, 500)
+        horizon = check_int_range("horizon", settings["horizon"], 1, 200)
+        seed = check_int_range("seed", settings["seed"], 0, 2**31 - 1)
+        lam = check_nonnegative("l1_penalty (lambda)", settings["l1_penalty"])
+        return transfer_experiment(world, changed_world, n_demonstrations=m, seed=seed, horizon=horizon,
+                                   l1_penalties=(lam,))
+
+    def _draw(self, result) -> None:
+        from lpirl_teach.plotting.imitation import plot_transfer
+
+        ax = self.figure.subplots()
+        plot_transfer(result, ax, title=(f"{self.settings['n_demonstrations']} demonstrations: "
+                                         f"noise {self.settings['noise']:g} -> {self.settings['changed_noise']:g}"))
+
+    def summary(self) -> str:
+        r = self.result
+        rounded = lambda x: np.round(x, 3) + 0.0  # noqa: E731
+        lines = [f"{'policy':<34} before  after  optimal actions after"]
+        for i, name in enumerate(r.names):
+            lines.append(f"{name:<34} {rounded(r.returns_before[i]):6.3f} {rounded(r.returns_after[i]):6.3f}"
+                         f"  {rounded(r.optimal_fractions_after[i]):5.2f}")
+        lines.append(f"{'optimum':<34} {rounded(r.optimal_return_before):6.3f} {rounded(r.optimal_return_after):6.3f}")
+        return "\n".join(lines)
+
+    def _controls(self, widgets) -> dict[str, Any]:
+        s = self.settings
+        style = {"description_width": "initial"}
+        slider = dict(continuous_update=False, style=style)
+        return {
+            "n_demonstrations": widgets.IntSlider(value=s["n_demonstrations"], min=1, max=100,
+                                                  description="demonstrations", **slider),
+            "horizon": widgets.IntText(value=s["horizon"], description="steps each", style=style),
+            "seed": widgets.IntText(value=s["seed"], description="seed", style=style),
+            "changed_noise": widgets.FloatText(value=s["changed_noise"], step=0.05, description="changed noise", style=style),
+            "l1_penalty": widgets.FloatText(value=s["l1_penalty"], step=0.5, description="LP-IRL lambda", style=style),
+            "noise": widgets.FloatText(value=s["noise"], step=0.05, description="noise", style=style),
+            "n": widgets.IntText(value=s["n"], description="grid size n", style=style),
+            "goal_row": widgets.IntText(value=s["goal_row"], description="goal row", style=style),
+            "goal_col": widgets.IntText(value=s["goal_col"], description="goal col", style=style),
+        }
