@@ -9,6 +9,7 @@ local file failed to load, and no displayed equation is wider than the text colu
 Screenshots of every page are kept in the temporary folder (printed at the end) for a look.
 
 Chromium is Debian's ``chromium``; ``scripts/test.sh`` installs it where it is missing.
+Set ``LPIRL_BOOK_HTML=<path>/_build/html`` to run the browser checks on an existing build.
 """
 
 from __future__ import annotations
@@ -50,6 +51,9 @@ def _build(source: Path, output: Path) -> subprocess.CompletedProcess:
 @pytest.fixture(scope="session")
 def built_book(tmp_path_factory) -> Path:
     """The HTML folder of a fresh ``--all -W --keep-going`` build; fails with the build log."""
+    reuse = os.environ.get("LPIRL_BOOK_HTML")
+    if reuse:   # for iterating on the browser checks against a build made by hand
+        return Path(reuse)
     out = tmp_path_factory.mktemp("book")
     start = time.perf_counter()
     proc = _build(ROOT, out)
@@ -64,10 +68,15 @@ def built_book(tmp_path_factory) -> Path:
 
 
 def _pages(html: Path) -> list[Path]:
-    """Every content page of the book (chapters, notebooks), not Sphinx's index/search pages."""
-    skip = {"genindex.html", "search.html", "py-modindex.html", "index.html"}
-    pages = [p for p in sorted(html.rglob("*.html")) if p.name not in skip]
-    return [p for p in pages if not any(part.startswith("_") for part in p.relative_to(html).parts)]
+    """Every content page of the book (chapters, notebooks): the pages that have a source."""
+    sources = html / "_sources"
+    pages = []
+    for source in sorted(sources.rglob("*")):
+        if source.is_file():
+            page = html / source.relative_to(sources).with_suffix(".html")
+            if page.is_file():
+                pages.append(page)
+    return pages
 
 
 # --------------------------------------------------------------------------- the build itself
@@ -119,7 +128,7 @@ def test_a_page_that_raises_fails_the_build(tmp_path: Path) -> None:
     proc = _build(book, tmp_path / "out")
     log = proc.stdout + proc.stderr
     assert proc.returncode != 0, f"a raising page did not fail the build:\n{log[-4000:]}"
-    assert "page code raised" in log or "ValueError" in log, log[-4000:]
+    assert "Executing notebook failed" in log, log[-4000:]
 
 
 # --------------------------------------------------------------------------- the browser
@@ -141,12 +150,16 @@ class Chromium:
         ]
 
         def child_fds() -> None:
-            os.dup2(to_browser_r, 3)
-            os.dup2(from_browser_w, 4)
+            # Chromium reads commands on fd 3 and writes replies on fd 4. Copy both ends out of
+            # the way first, in case one of them already is fd 3 or 4. dup2 leaves the copies
+            # inheritable; every other pipe end is close-on-exec, so none leaks to the browser.
+            read_end, write_end = os.dup(to_browser_r), os.dup(from_browser_w)
+            os.dup2(read_end, 3)
+            os.dup2(write_end, 4)
 
         self.proc = subprocess.Popen(
             args, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-            preexec_fn=child_fds, pass_fds=(to_browser_r, from_browser_w),
+            preexec_fn=child_fds, close_fds=False,
         )
         os.close(to_browser_r)
         os.close(from_browser_w)
@@ -244,11 +257,15 @@ _PAGE_CHECKS = r"""
   const rawTex = ['$$', '\\begin{', '\\(', '\\[', '\\frac', '\\sum_'].filter(s => text.includes(s));
   const images = [...document.images].map(i => ({src: i.getAttribute('src'), ok: i.complete && i.naturalWidth > 0}));
   const column = (document.querySelector('article') || document.body).getBoundingClientRect().width;
+  // A displayed equation overflows when its formula is wider than the column, or wider than
+  // its own box (MathJax then clips it or needs a scroll bar).
   const wide = [...document.querySelectorAll('div.math mjx-container')]
-      .map(c => ({w: (c.firstElementChild || c).getBoundingClientRect().width, tex: c.parentElement.getAttribute('data-tex') || ''}))
-      .filter(c => c.w > column + 2).map(c => Math.round(c.w));
-  const unresolved = [...article.querySelectorAll('code.xref')].filter(c => !c.closest('a'))
-      .map(c => c.textContent).filter(t => t.startsWith('lpirl_teach'));
+      .map(c => Math.max((c.firstElementChild || c).getBoundingClientRect().width, c.scrollWidth,
+                         ...[...c.querySelectorAll('mjx-itable, mjx-mtable')].map(t => t.scrollWidth)))
+      .filter(w => w > column + 2).map(w => Math.round(w));
+  // Links written in the text (not type hints in signatures) to public names of the package.
+  const unresolved = [...article.querySelectorAll('code.xref')].filter(c => !c.closest('a') && !c.closest('.sig') && !c.closest('dl.field-list'))
+      .map(c => c.textContent).filter(t => t.startsWith('lpirl_teach') && !t.split('.').some(p => p.startsWith('_')));
   return JSON.stringify({nMath: math.length, untypeset, texErrors, rawTex, images, wide, column, unresolved,
                          title: document.title, height: document.documentElement.scrollHeight});
 })()

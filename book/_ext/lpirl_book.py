@@ -157,8 +157,8 @@ def _split_members(module) -> tuple[list[str], list[str]]:
     for n in names:
         obj = getattr(module, n, None)
         home = getattr(obj, "__module__", module.__name__)
-        if not callable(obj) and not isinstance(obj, type):
-            home = module.__name__   # a constant documents where it is listed
+        if not callable(obj) or not str(home).startswith(PACKAGE):
+            home = module.__name__   # a constant or a type alias is documented where listed
         (own if home == module.__name__ else reexported).append(n)
     return own, reexported
 
@@ -282,6 +282,23 @@ def _process_docstring(app, what, name, obj, options, lines: list[str]) -> None:
         lines[:] = rst_safe_docstring(lines)
 
 
+# --------------------------------------------------------------------------- no CDN in outputs
+# Matplotlib's Animation.to_jshtml() player links Font Awesome 4 from a CDN for its button
+# icons. Offline that request fails; the theme already ships Font Awesome (its fontawesome.js
+# draws <i class="fa fa-play"> and the other v4 names as inline SVG), so the link is dropped.
+_JSHTML_FONT_AWESOME = re.compile(
+    r"<link[^>]*href=\"https?://[^\"]*font-awesome[^\"]*\"[^>]*>\s*", re.IGNORECASE
+)
+
+
+def _strip_cdn_links(app: Sphinx, doctree, docname: str) -> None:
+    for node in list(doctree.findall(nodes.raw)):
+        if "html" not in node.get("format", "") or "font-awesome" not in node.astext():
+            continue
+        text = _JSHTML_FONT_AWESOME.sub("", node.astext())
+        node.replace_self(nodes.raw(text, text, format="html"))
+
+
 # --------------------------------------------------------------------------- course materials
 class MaterialsDirective(SphinxDirective):
     """``{lpirl-materials} notebooks`` -- a list of the folder's notebooks with download links."""
@@ -343,6 +360,7 @@ def setup(app: Sphinx) -> dict:
     app.connect("config-inited", _stage_mathjax, priority=100)
     app.connect("build-finished", _check_mathjax)
     app.connect("missing-reference", _resolve_reexport)
+    app.connect("doctree-resolved", _strip_cdn_links)
     # Before napoleon (priority 500), on the numpydoc text as written.
     app.connect("autodoc-process-docstring", _process_docstring, priority=400)
     app.add_directive("lpirl-api", ApiDirective)
