@@ -15,3 +15,6 @@ parts:
     chapters:
       - file: notebooks/01_planning_explorer
       - file: notebooks/02_reward_recovery_explorer
+      - file: notebooks/03_large_state_explorer
+      - file: notebooks/04_trajectories_explorer
+      - file: notebooks/05_passive_active_interactive
