@@ -38,6 +38,23 @@ def summary(x: np.ndarray, r: np.ndarray, variant: str) -> str:
             f"max over x > 0.4 (the paper's right-end artifact): {r[x > 0.4].max():.2f}")
 
 
+def reaches_goal(fit, steps: int = 600) -> float:
+    """Fraction of S0 from which the expert, acting greedily on its model values, reaches x >= 0.5."""
+    from lpirl_teach.envs.mountain_car import MountainCar, valley_reward
+    from lpirl_teach.planning import policy_evaluation
+
+    car = MountainCar(gamma=0.99)
+    grid = car.discretise(120, 120)
+    V = policy_evaluation(grid.mdp(valley_reward(grid.points[:, 0])), fit.expert_policy)
+    s = fit.samples.copy()
+    reached = np.zeros(len(s), bool)
+    for _ in range(steps):
+        a = np.argmax(np.stack([W @ V for W in grid.successor_matrices(s)], axis=1), axis=1)
+        s = car.step(s, a)
+        reached |= car.is_goal(s)
+    return float(reached.mean())
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--figure", help="save the two reward curves to this file")
@@ -56,6 +73,9 @@ def main() -> None:
             curves.setdefault(variant, r)
             print(f"seed {seed} " + " ".join(f"{v:6.2f}" for v in np.round(r[shown], 2) + 0.0))
             print(f"       {summary(x, r, variant)}; expert best at {fit.lp.fraction_satisfied:.1%} of S0")
+            if variant == "valley" and seed == 0:
+                print(f"       the valley expert reaches the goal from {reaches_goal(fit):.1%} of S0 "
+                      "within 600 steps (the paper's 'shooting off' the right end)")
     if args.figure:
         import matplotlib
         matplotlib.use("Agg")

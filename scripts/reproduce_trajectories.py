@@ -51,7 +51,7 @@ def main() -> None:
         print(f"{k + 1:9d} " + " ".join(f"{d:9.3f}" for d in D[:, k]) + " " + " ".join(f"{v:9.3f}" for v in V[:, k]))
     later = D[:, 1:]
     print(f"\niterations >= 2: disagreement min {later.min():.3f}, median {np.median(later):.3f}, "
-          f"max {later.max():.3f}; value min {V[:, 1:].min():.3f}, at iteration 15 "
+          f"max {later.max():.3f}; value min {V[:, 1:].min():.3f}, at the last iteration "
           f"{V[:, -1].min():.3f}-{V[:, -1].max():.3f}")
     if args.figure:
         import matplotlib
