@@ -78,8 +78,8 @@ def solution_leaks(source_path: str | Path, student_path: str | Path) -> list[st
     lines, unmarked = solution_lines(source)
     problems = [f"{Path(source_path).name}: solution cell {i} has no BEGIN/END SOLUTION marks, "
                 "so otter copies it whole into the student notebook" for i in unmarked]
-    student_lines = {line.strip() for cell in student["cells"] if cell["cell_type"] == "code"
-                     for line in _source(cell).splitlines()}
+    student_lines = {line.split("# SOLUTION")[0].strip() for cell in student["cells"]
+                     if cell["cell_type"] == "code" for line in _source(cell).splitlines()}
     for line in lines:
         if line in student_lines:
             problems.append(f"{Path(student_path).name}: solution line leaked: {line!r}")

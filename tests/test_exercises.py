@@ -1,0 +1,141 @@
+"""Tests of the exercise notebooks: otter assign builds them without leaking solutions, the
+solutions score full marks (through otter and through the batch grader), otter's own feedback
+names the mistake, and an unanswered student notebook scores nothing."""
+
+from __future__ import annotations
+
+import copy
+import csv
+import json
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from lpirl_teach.grading import ASSIGNMENTS
+from lpirl_teach.grading.assign import assign_all, solution_leaks, solution_lines
+
+ROOT = Path(__file__).resolve().parents[1]
+EXERCISES = ROOT / "exercises"
+NAMES = sorted(ASSIGNMENTS)
+OTTER = Path(sys.executable).with_name("otter")
+
+
+@pytest.fixture(scope="session")
+def dist(tmp_path_factory):
+    out = tmp_path_factory.mktemp("dist")
+    problems = assign_all(EXERCISES, out)
+    assert problems == []
+    return out
+
+
+def _code(nb: dict) -> list[str]:
+    return ["".join(c["source"]) if isinstance(c["source"], list) else c["source"]
+            for c in nb["cells"] if c["cell_type"] == "code"]
+
+
+def test_every_assignment_has_a_source_notebook():
+    assert NAMES == ["hw1_values", "hw2_finite_lp_irl", "hw3_large_state"]
+    for name in NAMES:
+        assert (EXERCISES / name / f"{name}.ipynb").is_file()
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_assign_makes_student_notebook_and_autograder_zip(dist, name):
+    assert (dist / name / "student" / f"{name}.ipynb").is_file()
+    assert len(list((dist / name / "autograder").glob(f"{name}-autograder_*.zip"))) == 1
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_no_student_notebook_contains_solution_text(dist, name):
+    source = EXERCISES / name / f"{name}.ipynb"
+    student = dist / name / "student" / f"{name}.ipynb"
+    assert solution_leaks(source, student) == []
+    lines, unmarked = solution_lines(json.loads(source.read_text()))
+    assert unmarked == [] and len(lines) >= 5
+    text = student.read_text()
+    for line in lines:
+        assert json.dumps(line)[1:-1] not in text or len(line) < 12, line
+    # each question's function is still there for the student, with its body emptied
+    for q in ASSIGNMENTS[name].questions:
+        if q.kind == "function":
+            assert any(f"def {q.symbol}(" in c and "..." in c for c in _code(json.loads(text)))
+
+
+def test_leak_detector_catches_an_unmarked_solution_cell(tmp_path):
+    source_path = EXERCISES / "hw2_finite_lp_irl" / "hw2_finite_lp_irl.ipynb"
+    source = json.loads(source_path.read_text())
+    broken = copy.deepcopy(source)
+    for cell in broken["cells"]:
+        if cell["cell_type"] == "code" and "def solve_lp_irl" in "".join(cell["source"]):
+            src = "".join(cell["source"])
+            cell["source"] = src.replace("    # BEGIN SOLUTION\n", "").replace("    # END SOLUTION", "")
+    broken_path = tmp_path / "broken.ipynb"
+    broken_path.write_text(json.dumps(broken))
+    problems = solution_leaks(broken_path, broken_path)
+    assert any("has no BEGIN/END SOLUTION marks" in p for p in problems)
+    # a "student" notebook that kept the solutions is flagged, line by line
+    leaks = solution_leaks(source_path, source_path)
+    assert len(leaks) == len(solution_lines(source)[0]) > 10
+    assert all("solution line leaked" in p for p in leaks)
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_pdf_export_is_disabled(dist, name):
+    student = json.loads((dist / name / "student" / f"{name}.ipynb").read_text())
+    exports = [c for c in _code(student) if "grader.export(" in c]
+    assert exports and all("pdf=False" in c for c in exports)
+
+
+def _otter_run(zip_path: Path, notebook: Path, out: Path) -> dict:
+    out.mkdir(parents=True, exist_ok=True)
+    proc = subprocess.run([str(OTTER), "run", "-a", str(zip_path), "-o", str(out), str(notebook)],
+                          capture_output=True, text=True, timeout=300,
+                          env={**__import__("os").environ, "MPLBACKEND": "Agg"})
+    assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-2000:]
+    results = json.loads((out / "results.json").read_text())
+    return {t["name"]: t for t in results["tests"] if "max_score" in t}
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_otter_run_scores_the_solution_full(dist, tmp_path, name):
+    zip_path = next((dist / name / "autograder").glob("*.zip"))
+    tests = _otter_run(zip_path, dist / name / "autograder" / f"{name}.ipynb", tmp_path)
+    assert set(tests) == {q.name for q in ASSIGNMENTS[name].questions}
+    for q in ASSIGNMENTS[name].questions:
+        assert tests[q.name]["score"] == tests[q.name]["max_score"] == q.points
+
+
+def test_otter_feedback_names_the_mistake(dist, tmp_path):
+    """Through otter's own tests (as a student sees them), a sign error costs q2 and says so."""
+    name = "hw2_finite_lp_irl"
+    submission = tmp_path / "sub" / f"{name}.ipynb"   # otter needs the fixed file name
+    submission.parent.mkdir()
+    shutil.copy(ROOT / "tests" / "fixtures" / "submissions" / name / "mistake_sign.ipynb", submission)
+    zip_path = next((dist / name / "autograder").glob("*.zip"))
+    tests = _otter_run(zip_path, submission, tmp_path / "out")
+    assert tests["q1"]["score"] == 3
+    assert tests["q2"]["score"] == 0
+    assert "sign of the margin" in tests["q2"]["output"]
+
+
+def test_batch_cli_grades_solutions_full_and_blank_notebooks_zero(dist, tmp_path):
+    for name in NAMES:
+        folder = tmp_path / name
+        folder.mkdir()
+        shutil.copy(dist / name / "autograder" / f"{name}.ipynb", folder / "solution.ipynb")
+        shutil.copy(dist / name / "student" / f"{name}.ipynb", folder / "blank.ipynb")
+        grades = tmp_path / f"{name}.csv"
+        proc = subprocess.run(
+            [sys.executable, "-m", "lpirl_teach.grading", "grade", name, str(folder), str(grades),
+             "--timeout", "120", "--quiet"], capture_output=True, text=True, timeout=600)
+        assert proc.returncode == 0, proc.stderr[-2000:]
+        with open(grades, newline="") as f:
+            rows = {r["file"]: r for r in csv.DictReader(f)}
+        assert float(rows["solution.ipynb"]["total"]) == ASSIGNMENTS[name].points, rows["solution.ipynb"]
+        assert rows["solution.ipynb"]["reason"] == ""
+        blank = rows["blank.ipynb"]
+        assert float(blank["total"]) == 0.0 and blank["status"] == "graded"
+        assert "q1" in blank["reason"]
