@@ -525,6 +525,7 @@ def dagger(
     l2: float = 1e-2,
     seed: int | np.random.Generator | None = None,
     start: int | ArrayLike | None = None,
+    demonstrations: Trajectories | None = None,
 ) -> DAggerResult:
     """DAgger (Ross, Gordon & Bagnell 2011), eq. (dagger) of ``book/03_imitation_learning.md``.
 
@@ -554,6 +555,9 @@ def dagger(
     seed : int or Generator, optional
     start : int or array_like, optional
         Start state or distribution (``mdp.initial`` by default).
+    demonstrations : Trajectories, optional
+        Expert demonstrations to use as D_0 instead of sampling ``n_initial`` new ones (so
+        that DAgger and behaviour cloning can start from the same data).
 
     Returns
     -------
@@ -578,8 +582,9 @@ def dagger(
             raise ValueError(f"{name} must be an integer >= {low}, got {value!r}")
     rng = np.random.default_rng(seed)
     S, A = mdp.n_states, mdp.n_actions
-    demos = sample_trajectories(mdp, expert, n_initial, horizon, seed=rng, start=start)
-    states, actions = demos.state_action_pairs()
+    if demonstrations is None:
+        demonstrations = sample_trajectories(mdp, expert, n_initial, horizon, seed=rng, start=start)
+    states, actions = demonstrations.state_action_pairs()
     fit = lambda s, a: _fit(learner, s, a, S, A, features, smoothing, unseen, l2)  # noqa: E731
     policy = fit(states, actions)
     history = [DAggerIteration(0, states.size, states.size, policy)]

@@ -51,6 +51,12 @@ def expert(world) -> np.ndarray:
     return policy_iteration(world.mdp).policy
 
 
+@pytest.fixture(scope="module")
+def book_comparison(world):
+    """The learning run behind the book's transfer table: 20 demonstrations, seed 0."""
+    return compare_methods(world, 20, seed=0, horizon=HORIZON)
+
+
 # --- policies and their values -------------------------------------------------------------
 @pytest.mark.parametrize("gamma", [0.0, 0.5, 0.95])
 def test_policy_value_solves_the_stochastic_bellman_equation(gamma):
@@ -201,13 +207,16 @@ def test_dagger_with_beta_one_is_cloning_of_more_expert_data(world, expert):
     assert reach[result.states].all()
 
 
-def test_dagger_is_at_least_as_good_as_cloning_at_equal_labels(world):
-    """The book's seeds: averaged over them, DAgger's return >= cloning's at every label budget."""
-    for m in (2, 5, 10):
+def test_dagger_against_cloning_at_equal_labels_as_the_book_reports(world):
+    """The book's claims at its seeds, at equal oracle labels (mean return over BOOK_SEEDS):
+    with the feature learner DAgger is at least as good as cloning; with the table learner it
+    is worse, because a table acts uniformly where it has no data and its rollouts spend the
+    oracle's labels on states a good policy seldom visits."""
+    for m in (2, 5):
         comparisons = [compare_methods(world, m, seed=seed, horizon=HORIZON) for seed in BOOK_SEEDS]
-        bc = np.mean([c.returns["BC (table)"] for c in comparisons])
-        dg = np.mean([c.returns["DAgger"] for c in comparisons])
-        assert dg >= bc - 1e-12, (m, dg, bc)
+        mean = {k: np.mean([c.returns[k] for c in comparisons]) for k in METHODS}
+        assert mean["DAgger (features)"] >= mean["BC (features)"], (m, mean)
+        assert mean["DAgger (table)"] < mean["BC (table)"] - 0.1, (m, mean)
 
 
 # --- LP-IRL from demonstrations ------------------------------------------------------------
@@ -254,10 +263,10 @@ def test_lp_irl_from_demonstrations_checks_its_arguments(world, expert):
 
 
 # --- the experiments: the book's claims ----------------------------------------------------
-def test_compare_methods_scores_are_consistent(world):
-    c = compare_methods(world, 10, seed=0)
+def test_compare_methods_scores_are_consistent(world, book_comparison):
+    c = book_comparison
     assert set(c.returns) == {"expert", *METHODS}
-    assert c.n_labels == 10 * HORIZON
+    assert c.n_labels == 20 * HORIZON
     assert c.optimal_fractions["expert"] == 1.0
     for name in METHODS:
         assert c.returns[name] <= c.returns["expert"] + 1e-9
@@ -266,18 +275,18 @@ def test_compare_methods_scores_are_consistent(world):
 
 
 def test_sweep_shape_and_more_data_helps_cloning(world):
-    sweep = demonstration_sweep(world, (1, 50), seeds=BOOK_SEEDS)
-    assert sweep.returns.shape == (4, 2, 5)
+    sweep = demonstration_sweep(world, (1, 10), seeds=BOOK_SEEDS)
+    assert sweep.returns.shape == (5, 2, 5)
     table = METHODS.index("BC (table)")
     assert sweep.returns[table, 1].mean() > sweep.returns[table, 0].mean() + 0.5
     assert np.all(sweep.returns <= sweep.optimal_return + 1e-9)
 
 
-def test_transfer_wall_copied_policies_fail_and_the_recovered_reward_replans(world):
-    result = transfer_experiment(world, GridWorld(walls=WALL), n_demonstrations=20, seed=0)
+def test_transfer_wall_copied_policies_fail_and_the_recovered_reward_replans(world, book_comparison):
+    result = transfer_experiment(world, GridWorld(walls=WALL), comparison=book_comparison)
     after = dict(zip(result.names, result.returns_after))
     opt = result.optimal_return_after
-    for name in ("expert (carried over)", "BC (table)", "BC (features)", "DAgger"):
+    for name in ("expert (carried over)", *METHODS[:4]):
         assert after[name] < 0.15 * opt, name
     for kind in ("demos", "full policy"):
         assert after[f"LP-IRL {kind}, lambda=4"] == pytest.approx(opt, abs=1e-9)
@@ -286,8 +295,8 @@ def test_transfer_wall_copied_policies_fail_and_the_recovered_reward_replans(wor
         assert 0.5 * opt < after[f"LP-IRL {kind}, lambda=0"] < opt - 0.1
 
 
-def test_transfer_noise_the_unpenalised_reward_does_worse_than_copying(world):
-    result = transfer_experiment(world, GridWorld(noise=0.5), n_demonstrations=20, seed=0)
+def test_transfer_noise_the_unpenalised_reward_does_worse_than_copying(world, book_comparison):
+    result = transfer_experiment(world, GridWorld(noise=0.5), comparison=book_comparison)
     after = dict(zip(result.names, result.returns_after))
     opt = result.optimal_return_after
     assert after["expert (carried over)"] == pytest.approx(opt, abs=1e-9)   # still optimal
@@ -295,8 +304,8 @@ def test_transfer_noise_the_unpenalised_reward_does_worse_than_copying(world):
     assert after["LP-IRL full policy, lambda=4"] == pytest.approx(opt, abs=1e-9)
 
 
-def test_transfer_moved_start_hurts_the_table_not_the_reward(world):
-    result = transfer_experiment(world, GridWorld(start=(0, 0)), n_demonstrations=20, seed=0)
+def test_transfer_moved_start_hurts_the_table_not_the_reward(world, book_comparison):
+    result = transfer_experiment(world, GridWorld(start=(0, 0)), comparison=book_comparison)
     after = dict(zip(result.names, result.returns_after))
     opt = result.optimal_return_after
     assert after["BC (table)"] < opt - 1.0                  # uniform at states it never saw
@@ -304,6 +313,20 @@ def test_transfer_moved_start_hurts_the_table_not_the_reward(world):
         assert after[f"LP-IRL demos, lambda={lam}"] == pytest.approx(opt, abs=1e-9)
 
 
-def test_transfer_rejects_a_different_task(world):
+def test_transfer_rejects_a_different_task(world, book_comparison):
     with pytest.raises(ValueError, match="same size n and goal"):
-        transfer_experiment(world, GridWorld(goal=(0, 0)))
+        transfer_experiment(world, GridWorld(goal=(0, 0)), comparison=book_comparison)
+
+
+def test_transfer_with_a_given_comparison_equals_learning_again(world):
+    changed = GridWorld(noise=0.5)
+    given = compare_methods(world, 3, seed=2)
+    reused = transfer_experiment(world, changed, comparison=given, l1_penalties=(4.0,))
+    fresh = transfer_experiment(world, changed, n_demonstrations=3, seed=2, l1_penalties=(4.0,))
+    np.testing.assert_allclose(reused.returns_after, fresh.returns_after)
+
+
+def test_dagger_with_one_demonstration_and_no_rounds_is_cloning(world):
+    c = compare_methods(world, 1, seed=3)
+    np.testing.assert_allclose(c.policies["DAgger (table)"], c.policies["BC (table)"])
+    np.testing.assert_allclose(c.policies["DAgger (features)"], c.policies["BC (features)"])

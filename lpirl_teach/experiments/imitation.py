@@ -9,9 +9,10 @@ Every method starts from the same expert demonstrations, sampled with
 * ``"BC (table)"`` -- :func:`lpirl_teach.imitation.behaviour_cloning`, uniform at unseen states;
 * ``"BC (features)"`` -- :func:`lpirl_teach.imitation.behaviour_cloning_features` on
   :func:`lpirl_teach.imitation.grid_features`;
-* ``"DAgger"`` -- :func:`lpirl_teach.imitation.dagger` with the table learner, one expert
-  demonstration then ``n_demonstrations - 1`` rounds of one learner rollout each, so that it
-  asks the oracle for exactly as many labels as behaviour cloning gets;
+* ``"DAgger (table)"``, ``"DAgger (features)"`` -- :func:`lpirl_teach.imitation.dagger` with
+  the same two learners, starting from the first of the same demonstrations, then
+  ``n_demonstrations - 1`` rounds of one learner rollout each, so that it asks the oracle for
+  exactly as many labels as behaviour cloning gets;
 * ``"LP-IRL"`` -- :func:`lpirl_teach.imitation.lp_irl_from_demonstrations`, unvisited states
   filled with the feature clone's guess, then policy iteration on the recovered reward.
 
@@ -53,7 +54,7 @@ __all__ = [
 ]
 
 #: The methods of :func:`compare_methods`, in the order of the figures.
-METHODS = ("BC (table)", "BC (features)", "DAgger", "LP-IRL")
+METHODS = ("BC (table)", "DAgger (table)", "BC (features)", "DAgger (features)", "LP-IRL")
 
 
 def _open_states(world: GridWorld) -> NDArray[np.int_]:
@@ -157,17 +158,22 @@ def compare_methods(
     phi = grid_features(world)
     bc_table = behaviour_cloning(states, actions, S, A)
     bc_features = behaviour_cloning_features(phi, states, actions, A)
-    # DAgger gets the first demonstration, then asks the oracle along its own rollouts until it
-    # holds as many labels as behaviour cloning: m * horizon.
-    dag = dagger(mdp, expert, n_iterations=m - 1, n_initial=1, n_trajectories=1, horizon=horizon,
-                 seed=rng)
+    # DAgger gets the first of the same demonstrations, then asks the oracle along its own
+    # rollouts until it holds as many labels as behaviour cloning: m * horizon.
+    first = Trajectories(states=demos.states[:1], actions=demos.actions[:1])
+    dag = {
+        learner: dagger(mdp, expert, n_iterations=m - 1, n_trajectories=1, horizon=horizon,
+                        seed=rng, demonstrations=first, learner=learner, features=phi)
+        for learner in ("tabular", "features")
+    }
     irl = lp_irl_from_demonstrations(mdp, demos, l1_penalty=l1_penalty, unvisited=unvisited,
                                      fill=bc_features.policy)
     policies = {
         "expert": policy_matrix(expert, S, A),
         "BC (table)": bc_table.acting,
+        "DAgger (table)": dag["tabular"].policy.acting,
         "BC (features)": bc_features.acting,
-        "DAgger": dag.policy.acting,
+        "DAgger (features)": dag["features"].policy.acting,
         "LP-IRL": policy_matrix(irl.planned.policy, S, A),
     }
     open_states = _open_states(world)
@@ -219,7 +225,7 @@ def demonstration_sweep(
 
     >>> sweep = demonstration_sweep(GridWorld(n=3), (1, 5), seeds=(0, 1))
     >>> sweep.returns.shape
-    (4, 2, 2)
+    (5, 2, 2)
     """
     n_values = np.array([_check_count("n_demonstrations", m) for m in n_demonstrations], dtype=np.int_)
     seeds = np.asarray(seeds, dtype=np.int_)
@@ -243,8 +249,8 @@ class TransferResult:
     Attributes
     ----------
     names : tuple of str
-        The policies compared: ``"expert (carried over)"``, ``"BC (table)"``,
-        ``"BC (features)"``, ``"DAgger"``, then for every lambda ``"LP-IRL demos, lambda=..."``
+        The policies compared: ``"expert (carried over)"``, the four copied policies of
+        :data:`METHODS`, then for every lambda ``"LP-IRL demos, lambda=..."``
         (reward from the demonstrations) and ``"LP-IRL full policy, lambda=..."`` (reward from
         the expert's whole policy, to separate the LP's own degeneracy from missing data).
     returns_before, returns_after : ndarray, shape (len(names),)
@@ -290,6 +296,7 @@ def transfer_experiment(
     seed: int = 0,
     horizon: int = 20,
     l1_penalties=(0.0, 1.05, 4.0),
+    comparison: Comparison | None = None,
 ) -> TransferResult:
     """Learn in ``world``, then act in ``changed_world``: the same task, other dynamics or start.
 
@@ -308,6 +315,10 @@ def transfer_experiment(
         The demonstrations, as in :func:`compare_methods`.
     l1_penalties : sequence of float
         The lambdas of the LP-IRL rows.
+    comparison : Comparison, optional
+        A :func:`compare_methods` result for ``world`` to reuse (its demonstrations and
+        copied policies), e.g. to try several changed worlds without learning again; then
+        ``n_demonstrations``, ``seed`` and ``horizon`` are not used.
 
     Returns
     -------
@@ -326,10 +337,17 @@ def transfer_experiment(
             "changed_world must have the same size n and goal as world (the task stays the "
             f"same); got n={changed_world.n}, goal={changed_world.goal} vs n={world.n}, goal={world.goal}"
         )
-    m = _check_count("n_demonstrations", n_demonstrations)
     mdp, new_mdp = world.mdp, changed_world.mdp
     S, A = mdp.n_states, mdp.n_actions
-    base = compare_methods(world, m, seed=seed, horizon=horizon)
+    if comparison is None:
+        m = _check_count("n_demonstrations", n_demonstrations)
+        comparison = compare_methods(world, m, seed=seed, horizon=horizon)
+    elif comparison.policies["expert"].shape != (S, A):
+        raise ValueError(
+            f"comparison was computed for {comparison.policies['expert'].shape[0]} states, "
+            f"world has {S}"
+        )
+    base = comparison
     expert = policy_iteration(mdp).policy
     new_mask = optimal_actions(new_mdp)
     open_states = _open_states(changed_world)
@@ -345,7 +363,7 @@ def transfer_experiment(
         policies_after[name] = policy_matrix(policy_after, S, A)
 
     add("expert (carried over)", expert, expert)
-    for name in ("BC (table)", "BC (features)", "DAgger"):
+    for name in METHODS[:4]:
         add(name, base.policies[name], base.policies[name])
     fill = np.argmax(base.policies["BC (features)"], axis=1)
     for lam in l1_penalties:
