@@ -81,6 +81,11 @@ sphinx:
       show_toc_level: 2
     autodoc_member_order: bysource
     autodoc_typehints: signature
+    # Keep numpy's array aliases short in signatures (the package uses postponed annotations);
+    # expanded, ArrayLike is a four-line Union.
+    autodoc_type_aliases:
+      ArrayLike: ArrayLike
+      NDArray: NDArray
     napoleon_numpy_docstring: true
     napoleon_google_docstring: false
     napoleon_use_rtype: false
