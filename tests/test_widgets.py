@@ -260,3 +260,52 @@ def test_package_imports_and_explorers_run_without_ipywidgets():
         "assert 'ipywidgets' not in sys.modules\n"
     )
     subprocess.run([sys.executable, "-c", code], check=True, timeout=120)
+
+
+# --- explorers 3-5: large state, trajectories, imitation ----------------------------------
+def test_large_state_explorer_follows_the_task_and_rejects_bad_values():
+    from lpirl_teach.widgets import LargeStateExplorer
+
+    explorer = LargeStateExplorer(n_samples=400, n_grid=30, n_basis=12)
+    state = explorer.result
+    assert np.all(np.abs(state.fit.theta) <= 1 + 1e-9)
+    np.testing.assert_allclose(state.recovered, state.fit.reward(np.column_stack([state.x, 0 * state.x])))
+    assert state.x[np.argmax(state.recovered)] > 0.2  # goal task: the reward rises towards x = 0.5
+    assert explorer.update(variant="valley")
+    valley = explorer.result
+    peak = valley.x[np.argmax(valley.recovered)]
+    assert -1.0 < peak < 0.0  # the valley task's reward is high in the valley, not at the goal
+    before = explorer.png()
+    for bad, message in [({"penalty_slope": 0.5}, "penalty_slope must be a finite number >= 1"),
+                         ({"n_samples": 0}, "n_samples (|S0|) must be an integer"),
+                         ({"width": -0.1}, "width must be a finite number >= 0")]:
+        assert explorer.update(**bad) is False
+        assert message in explorer.message
+        assert explorer.png() == before
+
+
+def test_trajectory_explorer_improves_on_the_random_start_and_reruns():
+    from lpirl_teach.widgets import TrajectoryExplorer
+
+    explorer = TrajectoryExplorer(n_trajectories=150, horizon=20, n_iterations=3, n_grid=10, basis_side=4)
+    d, v = explorer.result.curves()
+    assert len(d) == len(v) == 4  # the random start, then one point per iteration
+    assert min(d[1:]) < d[0]
+    first = explorer.result
+    assert explorer.run_again() and explorer.settings["seed"] == 1
+    assert explorer.result is not first
+    assert explorer.update(n_iterations=0) is False and "n_iterations" in explorer.message
+    assert explorer.settings["seed"] == 1
+
+
+def test_imitation_explorer_more_noise_lowers_the_optimum():
+    from lpirl_teach.widgets import ImitationExplorer
+
+    explorer = ImitationExplorer(n_demonstrations=5, changed_noise=0.3)
+    same = explorer.result
+    # the changed world equals the original: nothing changes for a carried-over policy
+    np.testing.assert_allclose(same.returns_after[0], same.returns_before[0])
+    assert explorer.update(changed_noise=0.6)
+    assert explorer.result.optimal_return_after < same.optimal_return_after
+    assert all(a <= explorer.result.optimal_return_after + 1e-9 for a in explorer.result.returns_after)
+    assert explorer.update(n_demonstrations=0) is False and "n_demonstrations" in explorer.message
