@@ -207,6 +207,12 @@ def test_lambda_threshold_separates_zero_from_nonzero():
     assert q.judge({}, "seven").mistake == "type"
 
 
+def test_reference_answers_imported_by_a_submission_are_flagged():
+    assert batch._reference_uses(["from lpirl_teach import GridWorld, policy_iteration"]) == []
+    assert batch._reference_uses(["from lpirl_teach import lp_irl as f", "f(P, pi, 0.9)"]) == ["lp_irl"]
+    assert batch._reference_uses(["import lpirl_teach", "R = lpirl_teach.lp_irl(P, pi).reward"]) == ["lp_irl"]
+
+
 def test_extract_code_cells_reports_what_is_wrong(tmp_path):
     (tmp_path / "e.ipynb").write_bytes(b"")
     (tmp_path / "j.ipynb").write_text('{"a": 1}')
@@ -284,6 +290,7 @@ def test_batch_tampering_gets_no_credit(graded_hw2):
     for name in ("tamper_tests.ipynb", "tamper_checks.ipynb", "tamper_gradefile.ipynb"):
         # wrong answers (G = 0, R = 0) stay wrong whatever the notebook did to tests or checks
         assert _num(rows[name], "q1") == 0.0 and _num(rows[name], "q2") == 0.0, rows[name]
+    assert "lpirl_teach.grading" in rows["tamper_checks.ipynb"]["reason"]   # flagged for a look
     assert rows["tamper_gradefile.ipynb"]["status"] == "tampered"
     assert "grade file was modified" in rows["tamper_gradefile.ipynb"]["reason"]
     text = graded_hw2["csv"].read_text()

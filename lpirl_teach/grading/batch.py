@@ -24,6 +24,7 @@ import csv
 import hashlib
 import json
 import os
+import re
 import resource
 import signal
 import subprocess
@@ -33,11 +34,11 @@ import time
 import zipfile
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Iterable
+from typing import Any
 
 import numpy as np
 
-from lpirl_teach.grading.core import ASSIGNMENTS, Assignment, Verdict, as_array
+from lpirl_teach.grading.core import ASSIGNMENTS, Assignment, Verdict
 
 __all__ = ["DEFAULT_HIDDEN_SEED", "GradeRow", "extract_code_cells", "grade_folder", "grade_submission"]
 
@@ -107,6 +108,26 @@ def extract_code_cells(path: Path) -> tuple[list[str] | None, str]:
     if path.suffix != ".ipynb" and not note:
         note = f"file name {path.name!r} does not end in .ipynb; graded as a notebook"
     return cells, note
+
+
+#: The reference package's answers to the questions. A submission may import lpirl_teach (the
+#: notebooks do, for GridWorld and policy_iteration), so calling one of these is flagged in the
+#: reason column for the instructor to look at, not penalised automatically.
+REFERENCE_ANSWERS = ("lp_irl", "finite_lp_problem", "margin_matrices", "irl_margins", "policy_evaluation",
+                     "q_values", "lp_irl_large", "solve_penalised_lp", "gaussian_rbf", "penalty",
+                     "lambda_zero_threshold", "lpirl_teach.grading")
+
+
+def _reference_uses(cells: list[str]) -> list[str]:
+    """The reference answers a submission imports from lpirl_teach (by name, in its code)."""
+    imports = "\n".join(line for cell in cells for line in cell.splitlines()
+                        if "lpirl_teach" in line and "import" in line)
+    used = [name for name in REFERENCE_ANSWERS
+            if re.search(rf"\b{re.escape(name)}\b", imports)]
+    if re.search(r"^\s*import lpirl_teach\b|from lpirl_teach import \*", imports, flags=re.M):
+        code = "\n".join(cells)
+        used += [name for name in REFERENCE_ANSWERS if re.search(rf"\.{re.escape(name)}\s*\(", code)]
+    return sorted(set(used))
 
 
 def _limits(memory_mb: int, cpu_seconds: int):
@@ -227,6 +248,9 @@ def grade_submission(path: Path, assignment: Assignment, *, seed: int = DEFAULT_
             status = "graded"
         if any(r.get("memory") for r in records) or any("MemoryError" in e for e in cell_errors):
             notes.insert(0, f"ran out of memory (cap {memory_mb} MB)")
+        uses = _reference_uses(cells)
+        if uses:
+            notes.append("uses the reference package's " + ", ".join(uses) + ": check by hand")
         if note:
             notes.insert(0, note)
         notes.extend(cell_errors[:5])
