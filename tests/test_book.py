@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import shutil
 import subprocess
 import sys
@@ -266,7 +267,8 @@ _PAGE_CHECKS = r"""
   // Links written in the text (not type hints in signatures) to public names of the package.
   const unresolved = [...article.querySelectorAll('code.xref')].filter(c => !c.closest('a') && !c.closest('.sig') && !c.closest('dl.field-list'))
       .map(c => c.textContent).filter(t => t.startsWith('lpirl_teach') && !t.split('.').some(p => p.startsWith('_')));
-  return JSON.stringify({nMath: math.length, untypeset, texErrors, rawTex, images, wide, column, unresolved,
+  const outputs = [...document.querySelectorAll('.cell_output')].map(e => e.innerText).join('\n');
+  return JSON.stringify({outputs, nMath: math.length, untypeset, texErrors, rawTex, images, wide, column, unresolved,
                          title: document.title, height: document.documentElement.scrollHeight});
 })()
 """
@@ -332,6 +334,22 @@ def test_pages_render_offline(rendered_pages: dict[str, dict]) -> None:
             problems.append(f"{name}: displayed equations wider than the {found['column']:.0f} px column: {found['wide']}")
         if found["unresolved"]:
             problems.append(f"{name}: unresolved links to the package: {found['unresolved'][:5]}")
+    assert not problems, "\n".join(problems)
+
+
+# Unrounded solver output: a negative zero, or a run of 9s or 0s such as 0.99999999 or 1.0000001.
+_UNROUNDED = re.compile(r"(?<![\w.])-0\.(?:0*)(?![\d])|\d\.\d*(?:9{7,}|0{6,}[1-9])\d*")
+
+
+def test_outputs_are_clean(rendered_pages: dict[str, dict]) -> None:
+    """No solver banner in any page (the setup cell silenced it) and no unrounded numbers."""
+    problems = []
+    for name, found in rendered_pages.items():
+        if "Running HiGHS" in found["outputs"] or "Copyright (c)" in found["outputs"]:
+            problems.append(f"{name}: the HiGHS banner is in an output (call silence_highs_banner() in a hidden cell)")
+        bad = sorted(set(_UNROUNDED.findall(found["outputs"])))
+        if bad:
+            problems.append(f"{name}: unrounded numbers in outputs (print np.round(x, 6) + 0.0): {bad[:6]}")
     assert not problems, "\n".join(problems)
 
 
