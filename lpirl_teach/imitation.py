@@ -45,6 +45,7 @@ __all__ = [
     "behaviour_cloning_features",
     "cross_entropy_loss",
     "dagger",
+    "denoise_reward",
     "estimate_expert_policy",
     "expected_return",
     "grid_features",
@@ -635,7 +636,8 @@ class IRLFromDemonstrations:
     unvisited : str
         "fill" or "exclude" (see :func:`lp_irl_from_demonstrations`).
     objective : float
-        The LP's objective at ``reward`` (over the constrained states).
+        The LP's objective at ``reward`` (over the constrained states), after entries at
+        solver-noise level (|R_s| <= 1e-7 max(r_max, 1)) are set to 0.
     margins : ndarray, shape (A, S)
         The margins of ``estimated_policy`` under ``reward`` (all states).
     planned : PlanningResult
@@ -686,6 +688,33 @@ def _lp_irl_on_states(
         raise LPSolveError(f"HiGHS failed on the LP-IRL problem from demonstrations: {result.message}")
     reward = np.clip(result.x[:S] - result.x[S : 2 * S], -r_max, r_max)
     return reward, float(-result.fun), str(result.message)
+
+
+#: Recovered reward entries at most this (times max(r_max, 1)) are solver noise, set to 0.
+_REWARD_NOISE = 1e-7
+
+
+def denoise_reward(reward: ArrayLike, r_max: float = 1.0) -> NDArray[np.float64]:
+    """Set the entries of a recovered reward with |R_s| <= 1e-7 max(r_max, 1) to exactly 0.
+
+    An interior-point LP solver returns ~1e-9 where the optimum is 0; planning on such a
+    reward would follow the noise. (Rescaling the answer instead would stretch the noise into
+    a fake reward: one of the bugs listed in the errata chapter.)
+
+    >>> denoise_reward([1.0, 3e-9, -0.5])
+    array([ 1. ,  0. , -0.5])
+    """
+    r = np.asarray(reward, dtype=np.float64)
+    return np.where(np.abs(r) <= _REWARD_NOISE * max(float(r_max), 1.0), 0.0, r)
+
+
+def _objective(margins, policy, reward, l1_penalty, states=None) -> float:
+    """sum over ``states`` (all by default) of min_{a != pi(s)} margin - lambda ||R||_1."""
+    masked = np.where(np.arange(margins.shape[0])[:, None] != policy[None, :], margins, np.inf)
+    smallest = masked.min(axis=0)
+    if states is not None:
+        smallest = smallest[states]
+    return float(smallest.sum() - l1_penalty * np.abs(reward).sum())
 
 
 def lp_irl_from_demonstrations(
@@ -754,10 +783,15 @@ def lp_irl_from_demonstrations(
     estimated = np.where(visited, majority, fill_policy)
     if unvisited == "fill" or visited.all():
         irl: IRLResult = lp_irl(mdp, estimated, l1_penalty=l1_penalty, r_max=r_max)
-        reward, objective, status, margins = irl.reward, irl.objective, irl.status, irl.margins
+        reward, status = irl.reward, irl.status
     else:
         reward, objective, status = _lp_irl_on_states(mdp, estimated, visited, l1_penalty, r_max)
-        margins = irl_margins(mdp, estimated, reward)
+    # The interior-point solver leaves ~1e-9 where the optimum is 0. Planning would follow that
+    # noise (policy iteration breaks ties relative to the largest value), so it is zeroed:
+    # a reward that is 0 everywhere then plans the tie-break policy, visibly, not a random one.
+    reward = denoise_reward(reward, r_max)
+    margins = irl_margins(mdp, estimated, reward)
+    objective = _objective(margins, estimated, reward, l1_penalty, visited if unvisited == "exclude" else None)
     planned = policy_iteration(mdp, R=reward)
     return IRLFromDemonstrations(
         reward=reward,

@@ -330,3 +330,13 @@ def test_dagger_with_one_demonstration_and_no_rounds_is_cloning(world):
     c = compare_methods(world, 1, seed=3)
     np.testing.assert_allclose(c.policies["DAgger (table)"], c.policies["BC (table)"])
     np.testing.assert_allclose(c.policies["DAgger (features)"], c.policies["BC (features)"])
+
+
+def test_a_zero_reward_plans_the_tie_break_not_solver_noise(world, expert):
+    """lambda = 20 > 9: the optimum is R = 0 exactly; planning on it must not follow the
+    interior-point solver's ~1e-9 residue."""
+    demos = sample_trajectories(world.mdp, expert, 3, HORIZON, seed=0)
+    result = lp_irl_from_demonstrations(world.mdp, demos, l1_penalty=20.0, unvisited="fill")
+    assert np.all(result.reward == 0.0)
+    assert np.all(result.planned.policy == 0)        # every action ties: the lowest index
+    assert result.objective == 0.0

@@ -32,6 +32,7 @@ from lpirl_teach.imitation import (
     behaviour_cloning,
     behaviour_cloning_features,
     dagger,
+    denoise_reward,
     expected_return,
     grid_features,
     lp_irl_from_demonstrations,
@@ -371,7 +372,7 @@ def transfer_experiment(
         label = f"lambda={lam:g}"
         from_demos = lp_irl_from_demonstrations(mdp, base.demonstrations, l1_penalty=lam, fill=fill,
                                                 unvisited="fill").reward
-        full = lp_irl(mdp, expert, l1_penalty=lam).reward
+        full = denoise_reward(lp_irl(mdp, expert, l1_penalty=lam).reward)
         for kind, reward in (("demos", from_demos), ("full policy", full)):
             name = f"LP-IRL {kind}, {label}"
             rewards[name] = reward

@@ -10,10 +10,14 @@ from __future__ import annotations
 import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.axes import Axes
+from matplotlib.patches import Rectangle
+from numpy.typing import ArrayLike
+
+from lpirl_teach.envs.gridworld import GridWorld
 
 from lpirl_teach.experiments.imitation import DemonstrationSweep, TransferResult
 
-__all__ = ["plot_demonstration_curves", "plot_transfer"]
+__all__ = ["mark_unseen", "plot_demonstration_curves", "plot_transfer"]
 
 _METRICS = {
     "return": ("returns", "true discounted return from the start"),
@@ -130,4 +134,45 @@ def plot_transfer(
     ax.set_title(title or "Copied policies against re-planning with the recovered reward")
     ax.legend(fontsize="small", loc="lower right")
     ax.grid(axis="x", alpha=0.3)
+    return ax
+
+
+def mark_unseen(world: GridWorld, seen: ArrayLike, ax: Axes, *, label: str = "no data") -> Axes:
+    """Hatch the cells of a grid picture whose state never appears in the training data.
+
+    Draw it over :func:`lpirl_teach.plotting.grid.plot_policy`: where a tabular clone has no
+    data its arrow is only the tie-break of a uniform row, and the hatching says so.
+
+    Parameters
+    ----------
+    world : GridWorld
+    seen : array_like of bool, shape (S,)
+        ``LearnedPolicy.seen`` or ``IRLFromDemonstrations.visited``.
+    ax : Axes
+        A grid picture (x = column, y = row).
+    label : str
+        Legend entry of the hatching (only added when some cell is unseen).
+
+    Returns
+    -------
+    Axes
+
+    Examples
+    --------
+    >>> fig, ax = plt.subplots()
+    >>> ax = mark_unseen(GridWorld(n=2), [True, False, False, True], ax)
+    >>> len([p for p in ax.patches if p.get_gid() == "unseen"])
+    2
+    >>> plt.close(fig)
+    """
+    seen = np.asarray(seen, dtype=bool)
+    if seen.shape != (world.n_states,):
+        raise ValueError(f"seen must have shape ({world.n_states},), got shape {seen.shape}")
+    for k, s in enumerate(np.flatnonzero(~seen)):
+        r, c = world.coords(int(s))
+        ax.add_patch(Rectangle((c - 0.5, r - 0.5), 1, 1, facecolor="none", edgecolor="0.45",
+                               hatch="///", linewidth=0, zorder=2.5, gid="unseen",
+                               label=label if k == 0 else None))
+    if not seen.all():
+        ax.legend(loc="upper left", bbox_to_anchor=(0.0, -0.12), fontsize="small", frameon=False)
     return ax
