@@ -725,6 +725,7 @@ def lp_irl_from_demonstrations(
     r_max: float = 1.0,
     unvisited: str = "exclude",
     fill: ArrayLike | int = 0,
+    scale_penalty: bool = False,
 ) -> IRLFromDemonstrations:
     """Active imitation: estimate pi* from demonstrations, recover R by LP-IRL, plan on R.
 
@@ -752,6 +753,11 @@ def lp_irl_from_demonstrations(
     unvisited : {"exclude", "fill"}
     fill : int or array_like of int, shape (S,)
         The action(s) assumed at unvisited states.
+    scale_penalty : bool
+        With ``unvisited="exclude"``, use lambda |S_visited| / |S| instead of lambda, so that
+        the penalty is weighed against as large a share of the margin terms as with a full
+        policy. Without it a lambda that recovers the true reward from the full policy
+        (lambda = 4 on the 5 x 5 grid) drives the answer to R = 0 when few states are visited.
 
     Returns
     -------
@@ -781,6 +787,8 @@ def lp_irl_from_demonstrations(
     fill_policy = np.full(S, fill) if np.ndim(fill) == 0 else np.asarray(fill)
     fill_policy = validate_policy(fill_policy, S, A)
     estimated = np.where(visited, majority, fill_policy)
+    if scale_penalty and unvisited == "exclude":
+        l1_penalty *= visited.sum() / S
     if unvisited == "fill" or visited.all():
         irl: IRLResult = lp_irl(mdp, estimated, l1_penalty=l1_penalty, r_max=r_max)
         reward, status = irl.reward, irl.status

@@ -4,9 +4,10 @@ The page runs them with fewer seeds and demonstration counts so that it builds i
 this script runs the full versions and prints every number as a table:
 
 1. performance against the number of demonstrations, 1 to 200 trajectories, 10 seeds, for
-   behaviour cloning (table and features), DAgger at equal oracle labels and LP-IRL + planning
-   (lambda = 4, unvisited states filled with the feature clone's guess); then LP-IRL's
-   variants (lambda in {0, 4}, unvisited states filled or excluded);
+   behaviour cloning and DAgger (each with the table and the feature learner, at equal oracle
+   labels) and LP-IRL + planning (lambda = 4 scaled by the fraction of visited states, their
+   constraints only); then LP-IRL's variants (lambda 0, 1.05 or 4; unvisited states filled
+   with the feature clone's guess, or excluded with lambda scaled);
 2. the effect of the tabular clone's rule at unseen states (uniform against each fixed action);
 3. transfer to a changed world -- a wall across the grid, noise 0.5, a start in the top-left
    corner -- at 20 demonstrations and seeds 0-4, for lambda in {0, 1.05, 4}.
@@ -34,7 +35,14 @@ import numpy as np
 
 from lpirl_teach import GridWorld, optimal_actions, policy_iteration
 from lpirl_teach.experiments.imitation import METHODS, demonstration_sweep, transfer_experiment
-from lpirl_teach.imitation import behaviour_cloning, expected_return, optimal_action_fraction
+from lpirl_teach.imitation import (
+    behaviour_cloning,
+    behaviour_cloning_features,
+    expected_return,
+    grid_features,
+    lp_irl_from_demonstrations,
+    optimal_action_fraction,
+)
 from lpirl_teach.rollouts import sample_trajectories
 from lpirl_teach.solver_output import silence_highs_banner
 
@@ -63,6 +71,26 @@ def print_sweep(sweep, metric: str, label: str) -> None:
             x = data[i, j]
             cells.append(f"{r(x.mean()):6.3f} ({r(x.min()):.2f}..{r(x.max()):.2f})".rjust(20))
         print(f"{m:7d}  " + "  ".join(cells))
+
+
+def lp_irl_sweep(world: GridWorld, seeds, l1_penalty: float, unvisited: str) -> np.ndarray:
+    """True return of LP-IRL + planning, shape (len(N_DEMONSTRATIONS), len(seeds)).
+
+    The demonstrations are those of compare_methods (same seed, drawn first); "exclude" scales
+    lambda by the fraction of visited states, "fill" uses the feature clone's guess unscaled.
+    """
+    mdp = world.mdp
+    expert = policy_iteration(mdp).policy
+    phi = grid_features(world)
+    out = np.empty((len(N_DEMONSTRATIONS), len(seeds)))
+    for j, m in enumerate(N_DEMONSTRATIONS):
+        for k, seed in enumerate(seeds):
+            demos = sample_trajectories(mdp, expert, m, 20, seed=np.random.default_rng(seed))
+            fill = behaviour_cloning_features(phi, *demos.state_action_pairs(), mdp.n_actions).policy
+            result = lp_irl_from_demonstrations(mdp, demos, l1_penalty=l1_penalty, unvisited=unvisited,
+                                                fill=fill, scale_penalty=unvisited == "exclude")
+            out[j, k] = expected_return(mdp, result.planned.policy)
+    return out
 
 
 def unseen_rule_table(world: GridWorld, seeds) -> None:
@@ -104,12 +132,11 @@ def main() -> None:
     print_sweep(sweep, "optimal_fractions", "Fraction of states with an optimal action")
 
     print("\nLP-IRL + planning, variants (true return, mean over seeds)")
-    variants = {(lam, unv): demonstration_sweep(world, N_DEMONSTRATIONS, seeds, l1_penalty=lam, unvisited=unv)
-                for lam in (0.0, 4.0) for unv in ("fill", "exclude")}
-    irl = METHODS.index("LP-IRL")
+    variants = {(lam, unv): lp_irl_sweep(world, seeds, lam, unv)
+                for lam in (0.0, 1.05, 4.0) for unv in ("fill", "exclude")}
     print("n_demos  " + "  ".join(f"lambda={lam:g},{unv:>8}" for lam, unv in variants))
     for j, m in enumerate(N_DEMONSTRATIONS):
-        print(f"{m:7d}  " + "  ".join(f"{r(v.returns[irl, j].mean()):17.3f}" for v in variants.values()))
+        print(f"{m:7d}  " + "  ".join(f"{r(v[j].mean()):17.3f}" for v in variants.values()))
 
     unseen_rule_table(world, seeds)
 

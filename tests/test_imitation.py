@@ -290,9 +290,11 @@ def test_transfer_wall_copied_policies_fail_and_the_recovered_reward_replans(wor
         assert after[name] < 0.15 * opt, name
     for kind in ("demos", "full policy"):
         assert after[f"LP-IRL {kind}, lambda=4"] == pytest.approx(opt, abs=1e-9)
-        assert after[f"LP-IRL {kind}, lambda=1.05"] == pytest.approx(opt, abs=1e-9)
         # lambda = 0: the ragged reward still beats every copied policy but is not optimal.
         assert 0.5 * opt < after[f"LP-IRL {kind}, lambda=0"] < opt - 0.1
+    # lambda = 1.05 transfers from the full policy, and only partly from the demonstrations.
+    assert after["LP-IRL full policy, lambda=1.05"] == pytest.approx(opt, abs=1e-9)
+    assert 0.5 * opt < after["LP-IRL demos, lambda=1.05"] < opt - 0.05
 
 
 def test_transfer_noise_the_unpenalised_reward_does_worse_than_copying(world, book_comparison):

@@ -13,8 +13,9 @@ Every method starts from the same expert demonstrations, sampled with
   the same two learners, starting from the first of the same demonstrations, then
   ``n_demonstrations - 1`` rounds of one learner rollout each, so that it asks the oracle for
   exactly as many labels as behaviour cloning gets;
-* ``"LP-IRL"`` -- :func:`lpirl_teach.imitation.lp_irl_from_demonstrations`, unvisited states
-  filled with the feature clone's guess, then policy iteration on the recovered reward.
+* ``"LP-IRL"`` -- :func:`lpirl_teach.imitation.lp_irl_from_demonstrations`: the constraints of
+  unvisited states excluded (the feature clone's guess only fills P_pi there) and lambda scaled
+  by the fraction of visited states, then policy iteration on the recovered reward.
 
 Each policy is scored by its true discounted return from the start state and by the fraction
 of (non-wall) states where it takes an optimal action (ties count).
@@ -110,7 +111,8 @@ def compare_methods(
     seed: int = 0,
     horizon: int = 20,
     l1_penalty: float = 4.0,
-    unvisited: str = "fill",
+    unvisited: str = "exclude",
+    scale_penalty: bool = True,
 ) -> Comparison:
     """Passive, interactive and active imitation from the same demonstrations.
 
@@ -127,10 +129,12 @@ def compare_methods(
     l1_penalty : float
         lambda of LP-IRL (the paper's convention). At 4, inside [3, 6], the full expert
         policy of the 5 x 5 grid gives back exactly the true reward.
-    unvisited : {"fill", "exclude"}
+    unvisited : {"exclude", "fill"}
         How LP-IRL treats states the demonstrations never visit (see
         :func:`lpirl_teach.imitation.lp_irl_from_demonstrations`); the fill is the feature
         clone's guess.
+    scale_penalty : bool
+        Scale lambda by the fraction of visited states (with ``unvisited="exclude"``).
 
     Returns
     -------
@@ -168,7 +172,7 @@ def compare_methods(
         for learner in ("tabular", "features")
     }
     irl = lp_irl_from_demonstrations(mdp, demos, l1_penalty=l1_penalty, unvisited=unvisited,
-                                     fill=bc_features.policy)
+                                     fill=bc_features.policy, scale_penalty=scale_penalty)
     policies = {
         "expert": policy_matrix(expert, S, A),
         "BC (table)": bc_table.acting,
@@ -222,7 +226,8 @@ def demonstration_sweep(
 ) -> DemonstrationSweep:
     """Run :func:`compare_methods` for every number of demonstrations and every seed.
 
-    ``kwargs`` go to :func:`compare_methods` (``horizon``, ``l1_penalty``, ``unvisited``).
+    ``kwargs`` go to :func:`compare_methods` (``horizon``, ``l1_penalty``, ``unvisited``,
+    ``scale_penalty``).
 
     >>> sweep = demonstration_sweep(GridWorld(n=3), (1, 5), seeds=(0, 1))
     >>> sweep.returns.shape
@@ -371,7 +376,7 @@ def transfer_experiment(
         lam = check_nonnegative("l1_penalties", lam)
         label = f"lambda={lam:g}"
         from_demos = lp_irl_from_demonstrations(mdp, base.demonstrations, l1_penalty=lam, fill=fill,
-                                                unvisited="fill").reward
+                                                unvisited="exclude", scale_penalty=True).reward
         full = denoise_reward(lp_irl(mdp, expert, l1_penalty=lam).reward)
         for kind, reward in (("demos", from_demos), ("full policy", full)):
             name = f"LP-IRL {kind}, {label}"
