@@ -342,3 +342,15 @@ def test_a_zero_reward_plans_the_tie_break_not_solver_noise(world, expert):
     assert np.all(result.reward == 0.0)
     assert np.all(result.planned.policy == 0)        # every action ties: the lowest index
     assert result.objective == 0.0
+
+
+def test_lp_irl_from_one_demonstration_as_the_book_reports(world, expert):
+    """Scaled penalty with excluded constraints: near-optimal from one demonstration at every
+    book seed; the unscaled lambda = 4 with the fill collapses to R = 0 there."""
+    phi = grid_features(world)
+    for seed in BOOK_SEEDS:
+        assert compare_methods(world, 1, seed=seed).returns["LP-IRL"] > 3.27
+        demos = sample_trajectories(world.mdp, expert, 1, HORIZON, seed=np.random.default_rng(seed))
+        fill = behaviour_cloning_features(phi, *demos.state_action_pairs(), 4).policy
+        collapsed = lp_irl_from_demonstrations(world.mdp, demos, l1_penalty=4.0, unvisited="fill", fill=fill)
+        assert np.all(collapsed.reward == 0.0), seed
