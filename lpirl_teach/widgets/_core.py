@@ -68,6 +68,11 @@ def update_heat_map(ax, world, values, *, title: str, symmetric: bool = False) -
     image.set_clim(low, high if high > low else low + 1e-12)
     cells = [s for s in range(world.n_states) if world.coords(s) not in world.walls]
     annotations = [t for t in ax.texts if t.get_text() != "G"]
+    for marker in (t for t in ax.texts if t.get_text() == "G"):
+        # plot_values writes "G" above the centre of the goal cell; follow a moved goal
+        x, y = marker.get_position()
+        r, c = world.goal
+        marker.set_position((c, r + (y - round(y))))
     if len(annotations) == len(cells):
         dark_map = image.get_cmap().name in ("viridis", "magma", "inferno", "plasma", "cividis")
         for text, s in zip(annotations, cells):
@@ -205,6 +210,7 @@ class Explorer:
         """The artists painted on every frame, in drawing order (see :meth:`png`)."""
         from matplotlib.collections import Collection
         from matplotlib.image import AxesImage
+        from matplotlib.legend import Legend
         from matplotlib.lines import Line2D
         from matplotlib.patches import Patch
         from matplotlib.spines import Spine
@@ -215,7 +221,7 @@ class Explorer:
             if getattr(ax, "_colorbar", None) is not None or getattr(ax, "name", "") == "3d" or ax in self._whole_axes:
                 out.append(ax)  # colour bars' ticks follow the data; 3-D axes move with it
                 continue
-            kinds = (AxesImage, Text, Collection, Patch, Line2D)
+            kinds = (AxesImage, Text, Collection, Patch, Line2D, Legend)
             children = [c for c in ax.get_children()
                         if isinstance(c, kinds) and c is not ax.patch and not isinstance(c, Spine)]
             # Grid lines are painted again above a new heat map, as in a full draw.
@@ -339,8 +345,8 @@ class Explorer:
 
 
 def layout_key(world) -> tuple:
-    """What fixes the drawing of a grid world's panels (not its noise or discount)."""
-    return (world.n, world.goal, world.walls)
+    """What fixes the frame of a grid world's panels (not its noise, discount or goal)."""
+    return (world.n, world.walls)
 
 
 def clear_data(ax) -> None:

@@ -329,7 +329,8 @@ class RewardRecoveryExplorer(Explorer):
         (ax_true, ax_rec), (ax_margin, ax_sweep) = axes
         titles = self._titles(state)
         annotate = state.world.n <= ANNOTATE_MAX_N
-        plot_values(state.world, state.world.reward, ax_true, title=titles["true"], annotate=annotate)
+        # The true reward needs no numbers (1 at G, 0 elsewhere); fewer texts, faster frames.
+        plot_values(state.world, state.world.reward, ax_true, title=titles["true"], annotate=False)
         plot_values(state.world, state.result.reward, ax_rec, title=titles["recovered"], annotate=annotate)
         plot_values(state.world, _finite(state.result.min_margins), ax_margin, title=titles["margins"],
                     cmap="RdBu", annotate=annotate)

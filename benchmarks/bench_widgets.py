@@ -1,0 +1,86 @@
+"""Latency of the widget explorers: from a control's new value to the redrawn figure.
+
+For each explorer and grid size, the live widget is built, then a control is given 20 new
+values from Python (``control.value = v``, the path a student's change takes through the
+observer); the time from the assignment to the new PNG in the widget's Image is measured. The
+table gives the median and the 90th percentile of the wall time, and the median CPU time of
+this process (the wall time on a loaded machine includes waiting for a core). The target is a
+median under 200 ms for the 5 x 5 and 10 x 10 worlds.
+
+Run:  .venv/bin/python benchmarks/bench_widgets.py [--blas-threads N] [--changes 20]
+
+The labs set OPENBLAS_NUM_THREADS=1 before numpy is imported; ``--blas-threads`` shows why
+(OpenBLAS threads make the 100 x 100 solves of the 10 x 10 world slower on a shared machine).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--blas-threads", type=int, default=1, help="OPENBLAS_NUM_THREADS (the labs use 1)")
+    parser.add_argument("--changes", type=int, default=20, help="control changes per row")
+    args = parser.parse_args()
+    if "numpy" in sys.modules:
+        raise RuntimeError("numpy was imported before the BLAS thread count could be set")
+    os.environ["OPENBLAS_NUM_THREADS"] = str(args.blas_threads)
+
+    import time
+
+    import numpy as np
+
+    from lpirl_teach.solver_output import silence_highs_banner
+    from lpirl_teach.widgets import ImitationExplorer, PlanningExplorer, RewardRecoveryExplorer
+
+    silence_highs_banner()
+    k = args.changes
+
+    def cycle(values):
+        return [values[i % len(values)] for i in range(k)]
+
+    rows = []  # (explorer, n, control, values, constructor kwargs)
+    for n in (5, 10):
+        rows += [
+            ("planning", n, "noise", cycle(list(np.round(np.linspace(0.1, 0.5, 10), 3))), {}),
+            ("planning", n, "step", cycle(list(range(1, 21))), {}),
+            ("planning", n, "gamma", cycle(list(np.round(np.linspace(0.8, 0.95, 10), 3))), {}),
+            ("reward recovery", n, "l1_penalty", cycle(list(np.round(np.linspace(0.0, 8.0, 20), 3))), {}),
+            ("reward recovery", n, "noise", cycle(list(np.round(np.linspace(0.1, 0.5, 10), 3))), {}),
+            ("reward recovery", n, "goal_col", cycle(list(range(n))), {}),
+            ("reward recovery", n, "formulation", cycle(["sparse", "lecture erratum"]), {}),
+            ("reward recovery", n, "formulation", cycle(["sparse", "dense"]), {}),
+            ("imitation", n, "n_demonstrations", cycle(list(range(2, 22))), {}),
+        ]
+    classes = {"planning": PlanningExplorer, "reward recovery": RewardRecoveryExplorer, "imitation": ImitationExplorer}
+
+    print(f"OPENBLAS_NUM_THREADS={args.blas_threads}, {k} changes per row, times in ms")
+    header = f"{'explorer':<16} {'grid':>5}  {'control':<16} {'values':<22} {'median':>7} {'p90':>7} {'cpu med':>8}"
+    print(header)
+    print("-" * len(header))
+    for name, n, control, values, kwargs in rows:
+        explorer = classes[name](n=n, **kwargs)
+        explorer.widget  # builds the controls and the Image
+        image = explorer._widgets["image"]
+        widget = explorer.controls[control]
+        walls, cpus = [], []
+        for value in values:
+            if widget.value == value:
+                continue
+            before = image.value
+            w0, c0 = time.perf_counter(), time.process_time()
+            widget.value = value
+            walls.append(time.perf_counter() - w0)
+            cpus.append(time.process_time() - c0)
+            if image.value == before and not explorer.message:
+                raise RuntimeError(f"{name} {control}={value!r}: the figure did not change")
+        label = f"{values[0]}..{values[-1]}" if control != "formulation" else "/".join(dict.fromkeys(values))
+        print(f"{name:<16} {n:>2}x{n:<2}  {control:<16} {label:<22} {1000 * np.median(walls):7.1f} "
+              f"{1000 * np.percentile(walls, 90):7.1f} {1000 * np.median(cpus):8.1f}")
+
+
+if __name__ == "__main__":
+    main()
