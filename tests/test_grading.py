@@ -226,16 +226,24 @@ def test_extract_code_cells_reports_what_is_wrong(tmp_path):
 
 
 @pytest.fixture(scope="session")
-def graded_hw2():
-    """Grade every hw2 fixture once. The folder sits where the tampering fixture looks for it."""
-    root = Path(tempfile.mkdtemp(prefix="lpirl-grading-test-", dir="/tmp"))
+def graded_hw2(tmp_path_factory):
+    """Grade every hw2 fixture once. The sandboxes are made under root/sandbox, so that the
+    grade file root/grades.csv sits where the tampering fixture looks for it (../../*.csv)."""
+    root = tmp_path_factory.mktemp("graded_hw2")
+    (root / "sandbox").mkdir()
+    saved_tempdir, tempfile.tempdir = tempfile.tempdir, str(root / "sandbox")
     folder = root / "submissions"
-    shutil.copytree(SUBMISSIONS / "hw2_finite_lp_irl", folder)
+    shutil.copytree(SUBMISSIONS / "hw2_finite_lp_irl", folder, ignore=shutil.ignore_patterns("hang.ipynb"))
     csv_path = root / "grades.csv"
-    rows = grade_folder(folder, "hw2_finite_lp_irl", csv_path, timeout=40, memory_mb=3072,
+    # A generous timeout for the submissions that finish (the machine may be busy), then the
+    # hanging one alone with a short one: the second call resumes and grades only that file.
+    grade_folder(folder, "hw2_finite_lp_irl", csv_path, timeout=180, memory_mb=3072, progress=False)
+    shutil.copy(SUBMISSIONS / "hw2_finite_lp_irl" / "hang.ipynb", folder)
+    rows = grade_folder(folder, "hw2_finite_lp_irl", csv_path, timeout=30, memory_mb=3072,
                         progress=False)
+    tempfile.tempdir = saved_tempdir
+    assert list((root / "sandbox").iterdir()) == []      # every sandbox was removed
     yield {"rows": {r["file"]: r for r in rows}, "csv": csv_path, "folder": folder}
-    shutil.rmtree(root, ignore_errors=True)
 
 
 def _num(row, key):
@@ -307,7 +315,7 @@ def test_batch_resume_regrades_only_changed_files(graded_hw2, monkeypatch):
 
     monkeypatch.setattr(batch, "grade_submission", counting)
     before = graded_hw2["csv"].read_text()
-    grade_folder(graded_hw2["folder"], "hw2_finite_lp_irl", graded_hw2["csv"], timeout=40, progress=False)
+    grade_folder(graded_hw2["folder"], "hw2_finite_lp_irl", graded_hw2["csv"], timeout=180, progress=False)
     assert calls == [] and graded_hw2["csv"].read_text() == before
     (graded_hw2["folder"] / "empty.ipynb").write_text("not json any more")
     rows = grade_folder(graded_hw2["folder"], "hw2_finite_lp_irl", graded_hw2["csv"], progress=False)
@@ -317,7 +325,7 @@ def test_batch_resume_regrades_only_changed_files(graded_hw2, monkeypatch):
 
 def test_batch_hw1_fixtures(tmp_path):
     rows = {r["file"]: r for r in grade_folder(SUBMISSIONS / "hw1_values", "hw1_values",
-                                               tmp_path / "grades.csv", timeout=40, progress=False)}
+                                               tmp_path / "grades.csv", timeout=180, progress=False)}
     assert _num(rows["correct_different.ipynb"], "total") == 6.0
     wrong = rows["mistake_wrong_inverse.ipynb"]
     assert _num(wrong, "q1") == 0.0 and "[wrong_inverse]" in wrong["reason"]

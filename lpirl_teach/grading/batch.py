@@ -45,6 +45,9 @@ __all__ = ["DEFAULT_HIDDEN_SEED", "GradeRow", "extract_code_cells", "grade_folde
 #: The seed of the grading cases; instructors may choose their own (``--seed``).
 DEFAULT_HIDDEN_SEED = 20000
 
+#: The only environment variables the child inherits (the interpreter and locale need them).
+_PASSED_ENV = ("PATH", "LANG", "LC_ALL", "LC_CTYPE", "PYTHONPATH", "VIRTUAL_ENV", "SYSTEMROOT")
+
 FIXED_COLUMNS = ["file", "sha256", "status", "total", "max_total", "seconds", "reason"]
 
 
@@ -204,9 +207,10 @@ def grade_submission(path: Path, assignment: Assignment, *, seed: int = DEFAULT_
     with tempfile.TemporaryDirectory(prefix="lpirl-grade-") as tmp:
         workdir = Path(tmp)
         (workdir / "cells.json").write_text(json.dumps(cells))
-        env = {k: v for k, v in os.environ.items() if not k.startswith(("LPIRL_", "JPY_"))}
+        # A minimal environment: the student's code sees no tokens or paths of the grader's.
+        env = {k: os.environ[k] for k in _PASSED_ENV if k in os.environ}
         env.update(MPLBACKEND="Agg", OMP_NUM_THREADS="1", OPENBLAS_NUM_THREADS="1",
-                   MKL_NUM_THREADS="1", PYTHONDONTWRITEBYTECODE="1", HOME=tmp)
+                   MKL_NUM_THREADS="1", PYTHONDONTWRITEBYTECODE="1", HOME=tmp, TMPDIR=tmp)
         with open(workdir / "stdout.txt", "wb") as so, open(workdir / "stderr.txt", "wb") as se:
             proc = subprocess.Popen(
                 [python, "-m", "lpirl_teach.grading._child", tmp, assignment.name, str(seed)],
