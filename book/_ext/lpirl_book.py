@@ -301,15 +301,30 @@ def _strip_cdn_links(app: Sphinx, doctree, docname: str) -> None:
 
 # --------------------------------------------------------------------------- course materials
 class MaterialsDirective(SphinxDirective):
-    """``{lpirl-materials} notebooks`` -- a list of the folder's notebooks with download links."""
+    """``{lpirl-materials} notebooks`` -- a list of the folder's notebooks with download links.
+
+    Notebooks in sub-folders are listed too, except in generated or hidden ones (``dist``,
+    ``.ipynb_checkpoints``). With ``:no-download:`` the list names each notebook and its path
+    but offers no file: the assignment sources hold their solutions and must not be published
+    on the students' site.
+    """
 
     required_arguments = 1
     has_content = False
+    option_spec = {"no-download": directives.flag}
 
     def run(self) -> list[nodes.Node]:
         folder = self.arguments[0].strip("/")
         root = Path(self.env.srcdir)
-        paths = sorted((root / folder).glob("*.ipynb"))
+        offer_download = "no-download" not in self.options
+        paths = sorted(
+            p
+            for p in (root / folder).rglob("*.ipynb")
+            if not any(
+                part.startswith((".", "_")) or part == "dist"
+                for part in p.relative_to(root / folder).parts[:-1]
+            )
+        )
         self.env.note_dependency(str(root / folder))
         if not paths:
             para = nodes.paragraph(text=f"(The folder {folder}/ has no notebooks yet.)")
@@ -328,9 +343,12 @@ class MaterialsDirective(SphinxDirective):
             else:
                 para += nodes.strong(text=title)
                 para += nodes.Text(" (")
-            dl = download_reference("", "", reftarget=rel, refdoc=self.env.docname, refexplicit=True)
-            dl += nodes.literal(text=path.name)
-            para += dl
+            if offer_download:
+                dl = download_reference("", "", reftarget=rel, refdoc=self.env.docname, refexplicit=True)
+                dl += nodes.literal(text=path.name)
+                para += dl
+            else:
+                para += nodes.literal(text=path.relative_to(root).as_posix())
             para += nodes.Text(")")
             items += nodes.list_item("", para)
         return [items]
