@@ -54,6 +54,7 @@ def main() -> None:
             ("reward recovery", n, "formulation", cycle(["sparse", "lecture erratum"]), {}),
             ("reward recovery", n, "formulation", cycle(["sparse", "dense"]), {}),
             ("imitation", n, "n_demonstrations", cycle(list(range(2, 22))), {}),
+            ("imitation", n, "changed_noise", cycle(list(np.round(np.linspace(0.35, 0.8, 10), 3))), {}),
         ]
     classes = {"planning": PlanningExplorer, "reward recovery": RewardRecoveryExplorer, "imitation": ImitationExplorer}
 

@@ -62,7 +62,7 @@ class ImitationExplorer(Explorer):
 
     def _compute(self, settings: Mapping[str, Any]):
         from lpirl_teach.envs.gridworld import GridWorld
-        from lpirl_teach.experiments.imitation import transfer_experiment
+        from lpirl_teach.experiments.imitation import compare_methods, transfer_experiment
         from lpirl_teach.mdp import check_nonnegative
 
         world = grid_world_from(settings, max_n=MAX_N)
@@ -74,8 +74,13 @@ class ImitationExplorer(Explorer):
         horizon = check_int_range("horizon", settings["horizon"], 1, 200)
         seed = check_int_range("seed", settings["seed"], 0, 2**31 - 1)
         lam = check_nonnegative("l1_penalty (lambda)", settings["l1_penalty"])
+        key = (world.n, world.noise, world.gamma, world.goal, m, seed, horizon)
+        if getattr(self, "_comparison_key", None) != key:
+            # The learning run in the original world is shared by every changed world and lambda.
+            self._comparison = compare_methods(world, m, seed=seed, horizon=horizon)
+            self._comparison_key = key
         return transfer_experiment(world, changed_world, n_demonstrations=m, seed=seed, horizon=horizon,
-                                   l1_penalties=(lam,))
+                                   l1_penalties=(lam,), comparison=self._comparison)
 
     def _draw(self, result) -> None:
         from lpirl_teach.plotting.imitation import plot_transfer
