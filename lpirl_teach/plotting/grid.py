@@ -383,9 +383,8 @@ def plot_lambda_sweep(
     lam, rew = _check_sweep(lambdas, rewards)
     if np.any(np.diff(lam) < 0):
         raise ValueError("lambdas must be sorted in increasing order")
-    ax = _new_axes(ax)
-    if ax.figure.get_figwidth() < 6 and len(ax.figure.axes) == 1:
-        ax.figure.set_size_inches(6.4, 3.8)
+    if ax is None:  # a sweep wants a wide figure; a caller's own Axes keeps its size
+        ax = plt.figure(figsize=(6.4, 3.8)).add_subplot()
     l1 = np.abs(rew).sum(axis=1)
     count = (np.abs(rew) > NONZERO_TOL).sum(axis=1)
     ax.plot(lam, l1, "o-", color="C0", markersize=3.5, label=r"$\|R\|_1$")
