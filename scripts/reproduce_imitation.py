@@ -16,7 +16,7 @@ Usage::
 
     .venv/bin/python scripts/reproduce_imitation.py [--seeds 10] [--figures DIR]
 
-It takes about a minute on one core. With ``--figures`` it also saves the two figures.
+It takes one to two minutes (30 s of CPU). With ``--figures`` it also saves the figures.
 """
 
 from __future__ import annotations
