@@ -117,6 +117,7 @@ def assign_all(exercises: str | Path = "exercises", out: str | Path = "exercises
         return [f"no source notebooks exercises/<name>/<name>.ipynb under {exercises}"]
     problems = []
     for source in sources:
-        problems += assign_one(source, out / source.stem)
-        print(f"{source.stem}: {'ok' if not problems else 'PROBLEMS'}", file=sys.stderr)
+        found = assign_one(source, out / source.stem)
+        print(f"{source.stem}: {'ok' if not found else f'{len(found)} problem(s)'}", file=sys.stderr)
+        problems += found
     return problems
