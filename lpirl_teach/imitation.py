@@ -9,7 +9,7 @@ the same expert demonstrations:
   l = -log pi_theta(a_t | s_t) (the lecture's eq. (5)). Two models: a table of counts
   (:func:`behaviour_cloning`) and a multinomial logistic regression on state features
   (:func:`behaviour_cloning_features`);
-* **DAgger** (interactive, Ross, Gordon & Bagnell 2011): the learner acts, the oracle labels
+* **DAgger** (interactive, Ross, Gordon & Bagnell 2011; algorithm (dagger)): the learner acts, the oracle labels
   the states the learner visits, the data set grows, the learner is refitted
   (:func:`dagger`);
 * **LP-IRL from demonstrations** (active): estimate the expert's policy from the
@@ -376,7 +376,7 @@ def behaviour_cloning_features(
     l2: float = 1e-2,
     act: str = "greedy",
 ) -> LearnedPolicy:
-    """Behaviour cloning with a multinomial logistic regression on state features.
+    """Behaviour cloning with a multinomial logistic regression on state features, eq. (bc-softmax).
 
     pi_theta(a | s) = exp(phi(s)^T theta_a) / sum_b exp(phi(s)^T theta_b), with theta fitted by
     L-BFGS on the loss of eq. (bc-loss) (the lecture's eq. (5)) plus a ridge term:
@@ -528,7 +528,7 @@ def dagger(
     start: int | ArrayLike | None = None,
     demonstrations: Trajectories | None = None,
 ) -> DAggerResult:
-    """DAgger (Ross, Gordon & Bagnell 2011), eq. (dagger) of ``book/03_imitation_learning.md``.
+    """DAgger (Ross, Gordon & Bagnell 2011), algorithm (dagger) of ``book/03_imitation_learning.md``.
 
     Round 0: D_0 = ``n_initial`` expert demonstrations; fit pi_1 on D_0 (this is behaviour
     cloning). Round i = 1..``n_iterations``: roll out the mixture
