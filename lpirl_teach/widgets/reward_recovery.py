@@ -416,7 +416,7 @@ class RewardRecoveryExplorer(Explorer):
         s = self.settings
         style = {"description_width": "initial"}
         return {
-            "l1_penalty": widgets.FloatSlider(value=s["l1_penalty"], min=0.0, max=12.0, step=0.05,
+            "l1_penalty": widgets.FloatSlider(value=s["l1_penalty"], min=0.0, max=20.0, step=0.05,
                                               description="lambda", continuous_update=False),
             "r_max": widgets.FloatText(value=s["r_max"], step=0.5, description="R_max", style=style),
             "formulation": widgets.ToggleButtons(options=list(FORMULATIONS), value=s["formulation"],
