@@ -7,4 +7,7 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 export MPLBACKEND=Agg
+# The course's linear algebra is many small solves; with 2 cores, OpenBLAS threads fighting
+# each other (and the other process's) made small fits 10-30x slower. One thread each.
+export OPENBLAS_NUM_THREADS="${OPENBLAS_NUM_THREADS:-1}"
 .venv/bin/jupyter-book build --all . -W --keep-going "$@"

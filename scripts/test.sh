@@ -16,5 +16,8 @@ if ! command -v chromium >/dev/null 2>&1; then
     fi
 fi
 export MPLBACKEND=Agg
+# The course's linear algebra is many small solves; with 2 cores, OpenBLAS threads fighting
+# each other (and the other process's) made small fits 10-30x slower. One thread each.
+export OPENBLAS_NUM_THREADS="${OPENBLAS_NUM_THREADS:-1}"
 # pytest exits 5 when it collects nothing; that is a failure for us, not a pass.
 .venv/bin/python -m pytest "$@"
