@@ -14,6 +14,7 @@ Set ``LPIRL_BOOK_HTML=<path>/_build/html`` to run the browser checks on an exist
 
 from __future__ import annotations
 
+import base64
 import json
 import os
 import re
@@ -300,13 +301,13 @@ def rendered_pages(built_book: Path, tmp_path_factory) -> dict[str, dict]:
                     failures.append(params.get("errorText", "") + " " + params.get("requestId", ""))
             found["remote"] = [u for u in requests if not u.startswith(("file://", "data:", "about:", "blob:"))]
             found["failed"] = failures
-            height = min(int(found["height"]), 8000)
-            shot = browser.call("Page.captureScreenshot", session=True, format="png", captureBeyondViewport=True,
-                                clip={"x": 0, "y": 0, "width": VIEWPORT[0], "height": height, "scale": 1})
-            target = shots / (name.replace("/", "__").removesuffix(".html") + ".png")
-            import base64
-
-            target.write_bytes(base64.b64decode(shot["data"]))
+            # One screenshot per screenful (at most ten): a capture beyond the viewport shifted
+            # some long pages sideways, and a screenful is what a reader sees.
+            stem = name.replace("/", "__").removesuffix(".html")
+            for k in range(min(10, -(-int(found["height"]) // VIEWPORT[1]))):
+                browser.call("Runtime.evaluate", session=True, expression=f"window.scrollTo(0, {k * VIEWPORT[1]})")
+                shot = browser.call("Page.captureScreenshot", session=True, format="png")
+                (shots / f"{stem}-{k}.png").write_bytes(base64.b64decode(shot["data"]))
             findings[name] = found
     finally:
         browser.close()
