@@ -133,6 +133,73 @@ def test_a_page_that_raises_fails_the_build(tmp_path: Path) -> None:
     assert "Executing notebook failed" in log, log[-4000:]
 
 
+# --------------------------------------------------------------------------- the extension
+def _extension():
+    """book/_ext/lpirl_book.py, the book's local Sphinx extension, imported by path."""
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("lpirl_book", ROOT / "book" / "_ext" / "lpirl_book.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_docstring_math_becomes_literal_and_escaped() -> None:
+    ext = _extension()
+    lines = [
+        "Solve the LP",
+        "",
+        "    maximise  sum_s t_s",
+        "    subject to  |R_s| <= R_max,",
+        "                t_s <= margin",
+        "",
+        "with |R_s| <= 1 and E[V_.(s')]; see ``|x|`` and :func:`lp_irl`.",
+        "",
+        "Parameters",
+        "----------",
+        "reward : array_like, shape (S,)",
+        "    The reward, |R_s| <= r_max.",
+        "",
+        "    A second paragraph of the description.",
+        "",
+        ">>> abs(-1) | 0",
+        "1",
+    ]
+    out = ext.rst_safe_docstring(lines)
+    # the indented formula is a literal block, untouched inside
+    assert out[:4] == ["Solve the LP", "", "::", ""]
+    assert "    subject to  |R_s| <= R_max," in out
+    # prose is escaped outside code spans and roles, which are left alone
+    assert "with \\|R_s\\| <= 1 and E[V\\_.(s')]; see ``|x|`` and :func:`lp_irl`." in out
+    # numpydoc descriptions, their paragraphs and doctests are not turned into literal blocks
+    assert out.count("::") == 1
+    assert "    The reward, \\|R_s\\| <= r_max." in out
+    assert ">>> abs(-1) | 0" in out
+
+
+def test_mathjax_path_must_be_local() -> None:
+    ext = _extension()
+    assert ext._local_mathjax_file("../mathjax/tex-chtml.js") == "mathjax/tex-chtml.js"
+    with pytest.raises(Exception, match="network"):
+        ext._local_mathjax_file("https://cdn.jsdelivr.net/npm/mathjax@3/es5/tex-chtml.js")
+    with pytest.raises(Exception, match="outside the local MathJax folder"):
+        ext._local_mathjax_file("mathjax/tex-chtml.js")   # would be _static/mathjax/...
+
+
+def test_api_page_lists_public_modules_only() -> None:
+    ext = _extension()
+    modules = ext.public_modules()
+    assert {"lpirl_teach", "lpirl_teach.mdp", "lpirl_teach.planning", "lpirl_teach.irl.finite"} <= set(modules)
+    assert not [m for m in modules if any(part.startswith("_") for part in m.split("."))]
+    import lpirl_teach
+    import lpirl_teach.irl.finite as finite
+
+    own, reexported = ext._split_members(lpirl_teach)
+    assert "lp_irl" in reexported and "lp_irl" not in own      # documented in irl.finite
+    own, _ = ext._split_members(finite)
+    assert "lp_irl" in own
+
+
 # --------------------------------------------------------------------------- the browser
 class Chromium:
     """Headless Chromium driven over the DevTools protocol on a pipe (fds 3 and 4)."""
@@ -241,6 +308,19 @@ def _offline_prefix() -> list[str]:
         if subprocess.run([*prefix, "true"], capture_output=True).returncode == 0:
             return prefix
     pytest.fail("cannot create a network namespace (`unshare -n` needs root, `unshare -rn` user namespaces)")
+
+
+def test_the_browser_namespace_has_no_network() -> None:
+    """The rendering checks mean something only if nothing could be fetched from outside."""
+    probe = (
+        "import socket, sys\n"
+        "s = socket.socket(); s.settimeout(3)\n"
+        "try:\n    s.connect(('192.0.2.1', 80))\nexcept OSError as exc:\n    print(exc); sys.exit(0)\n"
+        "sys.exit('connected')\n"
+    )
+    proc = subprocess.run([*_offline_prefix(), sys.executable, "-c", probe], capture_output=True, text=True, timeout=30)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    assert "unreachable" in proc.stdout.lower(), proc.stdout
 
 
 # The checks run in the page once it loaded and MathJax finished typesetting.
