@@ -99,3 +99,35 @@ def test_mountain_car_recovered_reward_shapes_at_reduced_size():
     assert inside - outside > 3.0
     # No artifact at the right end here (the paper reports one): the right end stays low.
     assert valley[x > 0.4].max() < outside + 1.0
+
+
+def test_on_iteration_sees_a_growing_history_and_changes_nothing():
+    world = ContinuousGridWorld()
+    basis = RBFBasis.grid_2d((0, 0), (1, 1), (4, 4))
+    kwargs = dict(n_iterations=3, n_trajectories=150, horizon=15, n_grid=10, seed=3)
+    plain = irl_from_trajectories(world, basis, **kwargs)
+    calls = []
+    watched = irl_from_trajectories(world, basis, on_iteration=calls.append, **kwargs)
+    # once per iteration, with the history so far
+    assert [len(c.history) for c in calls] == [1, 2, 3]
+    for k, c in enumerate(calls, start=1):
+        assert [h.iteration for h in c.history] == list(range(1, k + 1))
+        for h, final in zip(c.history, watched.history):
+            np.testing.assert_array_equal(h.theta, final.theta)
+            np.testing.assert_array_equal(h.policy, final.policy)
+        d, v = c.curves()
+        assert len(d) == len(v) == k + 1
+        np.testing.assert_array_equal(d, watched.curves()[0][: k + 1])
+        np.testing.assert_array_equal(v, watched.curves()[1][: k + 1])
+        assert c.policy_values.shape[0] == min(k + 1, 3)
+    # the same run with and without the callback, bit for bit
+    for a, b in zip(plain.history, watched.history):
+        np.testing.assert_array_equal(a.theta, b.theta)
+        np.testing.assert_array_equal(a.policy, b.policy)
+        assert (a.objective, a.disagreement, a.true_value) == (b.objective, b.disagreement, b.true_value)
+    np.testing.assert_array_equal(plain.policy_values, watched.policy_values)
+    np.testing.assert_array_equal(plain.expert_values, watched.expert_values)
+    assert (plain.optimal_value, plain.random_value, plain.random_disagreement) == (
+        watched.optimal_value, watched.random_value, watched.random_disagreement)
+    with pytest.raises(TypeError, match="on_iteration must be a callable"):
+        irl_from_trajectories(world, basis, on_iteration=3, **kwargs)

@@ -298,6 +298,35 @@ def test_trajectory_explorer_improves_on_the_random_start_and_reruns():
     assert explorer.settings["seed"] == 1
 
 
+def test_trajectory_explorer_redraws_the_curves_after_every_iteration():
+    from lpirl_teach.widgets import TrajectoryExplorer
+
+    explorer = TrajectoryExplorer(n_trajectories=100, horizon=15, n_iterations=2, n_grid=10, basis_side=4)
+    explorer.widget
+    image, bar = explorer._widgets["image"], explorer._widgets["progress"]
+    frames = []  # (points on the two curves, progress bar) at every new figure in the widget
+
+    def on_image(change):
+        lines = [ax.get_lines()[0] for ax in explorer.figure.axes]
+        frames.append((*(len(line.get_xdata()) for line in lines), bar.value, bar.max))
+
+    image.observe(on_image, names="value")
+    bar_values = []
+    bar.observe(lambda change: bar_values.append(change["new"]), names="value")
+    assert explorer.update(n_iterations=4, seed=5)
+    # one new figure per iteration: after iteration k, k + 1 points on each curve and the bar at k
+    assert frames[:4] == [(k + 1, k + 1, k, 4) for k in (1, 2, 3, 4)]
+    assert all(f == (5, 5, 4, 4) for f in frames[4:]) and len(frames) <= 5  # at most the final refresh
+    assert explorer.frames == 4
+    assert bar_values == [0, 1, 2, 3, 4] and bar.value == bar.max == 4
+    # the live frames drew the run that was kept: the final figure's curves are its curves
+    d, v = explorer.result.curves()
+    np.testing.assert_array_equal(explorer.figure.axes[0].get_lines()[0].get_ydata(), d)
+    np.testing.assert_array_equal(explorer.figure.axes[1].get_lines()[0].get_ydata(), v)
+    # and the figure updated in place is the figure a fresh explorer draws for the same settings
+    assert explorer.png() == TrajectoryExplorer(**explorer.settings).png()
+
+
 def test_imitation_explorer_more_noise_lowers_the_optimum():
     from lpirl_teach.widgets import ImitationExplorer
 

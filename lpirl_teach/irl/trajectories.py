@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass
+from typing import Callable
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -129,8 +130,9 @@ class TrajectoryIRLResult:
     history : tuple of TrajectoryIRLIteration
     expert_values : ndarray, shape (d,)
         V_hat_.^{pi*}(s0).
-    policy_values : ndarray, shape (K + 1, d)
-        V_hat_.^{pi_i}(s0) of every candidate, the random pi_1 first.
+    policy_values : ndarray, shape (K, d)
+        V_hat_.^{pi_i}(s0) of the candidates pi_1..pi_K that entered an LP, the random pi_1
+        first (the last policy, pi_{K+1}, feeds no LP and is not rolled out).
     expert_policy : ndarray of int, shape (S,)
     optimal_value : float
         The true optimal value averaged over start cells (the level the curve should reach).
@@ -184,6 +186,7 @@ def irl_from_trajectories(
     penalty_slope: float = 2.0,
     seed: int | None = None,
     progress: bool = False,
+    on_iteration: Callable[[TrajectoryIRLResult], None] | None = None,
 ) -> TrajectoryIRLResult:
     """Run the trajectory algorithm of Ng & Russell (2000), section 5, on a simulator.
 
@@ -209,6 +212,13 @@ def irl_from_trajectories(
         Makes the run reproducible (rollouts and the random first policy).
     progress : bool
         Show a progress bar with the disagreement per iteration.
+    on_iteration : callable, optional
+        Called after each iteration k = 1..K with the run so far: a
+        :class:`TrajectoryIRLResult` whose ``history`` holds the k iterations done (so its
+        :meth:`~TrajectoryIRLResult.curves` has k + 1 points, the random start first) and whose
+        ``policy_values`` holds the rows computed so far. It sees copies, draws no random
+        numbers and changes nothing: a run with it gives the same result as one without, at
+        the same seed. A live figure (the trajectories explorer) redraws from it.
 
     Returns
     -------
@@ -224,11 +234,24 @@ def irl_from_trajectories(
     (2, (25,))
     >>> bool(np.all(np.abs(run.theta) <= 1))
     True
+
+    ``on_iteration`` sees the history grow, one iteration per call:
+
+    >>> seen = []
+    >>> watched = irl_from_trajectories(ContinuousGridWorld(), RBFBasis.grid_2d((0, 0), (1, 1), (5, 5)),
+    ...                                 n_iterations=2, n_trajectories=200, horizon=20, n_grid=10, seed=0,
+    ...                                 on_iteration=lambda so_far: seen.append(len(so_far.history)))
+    >>> seen
+    [1, 2]
+    >>> bool(np.array_equal(watched.theta, run.theta))
+    True
     """
     from tqdm import tqdm
 
     if isinstance(n_iterations, bool) or not isinstance(n_iterations, (int, np.integer)) or n_iterations < 1:
         raise ValueError(f"n_iterations must be an integer >= 1, got {n_iterations!r}")
+    if on_iteration is not None and not callable(on_iteration):
+        raise TypeError(f"on_iteration must be a callable taking a TrajectoryIRLResult, or None, got {on_iteration!r}")
     slope = check_penalty_slope(penalty_slope)
     rng = np.random.default_rng(seed)
     model = world.discretise(n_grid)
@@ -248,6 +271,23 @@ def irl_from_trajectories(
     expert_values = rollout_values(expert)
     random_policy = rng.integers(0, mdp.n_actions, size=mdp.n_states)
     values = [rollout_values(random_policy)]
+    # Exact (no random numbers): computed before the loop so that on_iteration can draw the
+    # random start as the first point of the curves.
+    random_value = float(np.mean(policy_evaluation(mdp, random_policy)))
+    random_disagreement = float(np.mean(~true_mask[cells, random_policy]))
+    optimal_value = float(np.mean(V_opt))
+
+    def so_far() -> TrajectoryIRLResult:
+        return TrajectoryIRLResult(
+            history=tuple(history),
+            expert_values=expert_values.copy(),
+            policy_values=np.array(values),
+            expert_policy=expert.copy(),
+            optimal_value=optimal_value,
+            random_value=random_value,
+            random_disagreement=random_disagreement,
+        )
+
     previous = random_policy
     history = []
     bar = tqdm(range(1, n_iterations + 1), desc="IRL from trajectories", disable=not progress)
@@ -269,12 +309,14 @@ def irl_from_trajectories(
             )
         )
         bar.set_postfix(disagreement=f"{disagreement:.3f}", value=f"{true_value:.3f}")
+        if on_iteration is not None:
+            on_iteration(so_far())
     return TrajectoryIRLResult(
         history=tuple(history),
         expert_values=expert_values,
         policy_values=np.array(values),
         expert_policy=expert,
-        optimal_value=float(np.mean(V_opt)),
-        random_value=float(np.mean(policy_evaluation(mdp, random_policy))),
-        random_disagreement=float(np.mean(~true_mask[cells, random_policy])),
+        optimal_value=optimal_value,
+        random_value=random_value,
+        random_disagreement=random_disagreement,
     )

@@ -5,9 +5,11 @@ iterations, the seed, and the size of the 2-D Gaussian basis. Each run calls
 :func:`lpirl_teach.irl.trajectories.irl_from_trajectories` (Ng & Russell 2000, section 5; eq.
 (lp-irl-trajectories) of ``book/06_irl_trajectories.md``) and draws the two curves of the
 paper's Figure 5: the fraction of states where the fitted reward's optimal policy is wrong,
-and that policy's true value, per iteration. A run takes seconds, so in the widget its progress
-bar (tqdm, from the algorithm itself) shows in the log area; press "run again" to repeat it
-with the same settings and a new seed, without restarting the kernel.
+and that policy's true value, per iteration. A run takes seconds, so the curves grow while it
+runs: the algorithm's ``on_iteration`` hook hands over the history after each iteration, the
+two curves are redrawn from it (their artists updated in place) and pushed to the widget, and a
+progress bar counts the iterations. Press "run again" to repeat the run with the same settings
+and a new seed, without restarting the kernel.
 """
 
 from __future__ import annotations
@@ -71,24 +73,68 @@ class TrajectoryExplorer(Explorer):
         slope = check_penalty_slope(settings["penalty_slope"])
         basis = RBFBasis.grid_2d((0.0, 0.0), (1.0, 1.0), (side, side))
 
-        def run(progress: bool):
+        self._start_progress(k)
+        try:
             return irl_from_trajectories(ContinuousGridWorld(), basis, n_iterations=k, n_trajectories=m,
                                          horizon=horizon, n_grid=n_grid, penalty_slope=slope, seed=seed,
-                                         progress=progress)
+                                         on_iteration=self._show_iteration)
+        except BaseException:
+            # The figure showed the unfinished run: back to the last good one.
+            if self.result is not None:
+                self._redraw(self.result)
+                self._push_figure()
+            raise
 
-        if self._widgets is None:
-            return run(progress=False)
-        log = self._widgets["log"]
-        log.clear_output(wait=True)
-        with log:  # the algorithm's own progress bar, shown while it runs
-            return run(progress=True)
+    # --- the run as it goes ---------------------------------------------------------------
+    def _start_progress(self, n_iterations: int) -> None:
+        self.frames = 0
+        if self._widgets is not None:
+            bar = self._widgets["progress"]
+            bar.max, bar.value = n_iterations, 0
+            bar.description = f"0 / {n_iterations}"
 
+    def _show_iteration(self, so_far) -> None:
+        """``on_iteration`` of the algorithm: redraw the curves of the run so far, advance the bar."""
+        self._redraw(so_far)
+        self.frames += 1
+        if self._widgets is not None:
+            bar = self._widgets["progress"]
+            bar.value = len(so_far.history)
+            bar.description = f"{bar.value} / {bar.max}"
+            self._push_figure()
+
+    def _push_figure(self) -> None:
+        if self._widgets is not None:
+            self._widgets["image"].value = self.png()
+
+    # --- drawing ------------------------------------------------------------------------
     def _draw(self, result) -> None:
         from lpirl_teach.plotting.continuous import plot_trajectory_curves
 
         axes = self.figure.subplots(1, 2)
         disagreement, value = result.curves()
         plot_trajectory_curves([disagreement], [value], axes, optimal_value=result.optimal_value)
+        ax1, ax2 = axes
+        # plot_trajectory_curves draws the run first on each panel, then the paper's marker, then
+        # the optimum; keep the artists that change with the data.
+        optimum = [line for line in ax2.get_lines() if line.get_label() == "true optimum (ours)"]
+        self._curves = {"axes": (ax1, ax2), "disagreement": ax1.get_lines()[0], "value": ax2.get_lines()[0],
+                        "optimum": optimum[0]}
+
+    def _update_artists(self, result) -> bool:
+        """New data into the drawn curves: the same axes, lines, legends and reference levels."""
+        curves = getattr(self, "_curves", None)
+        if curves is None or curves["disagreement"].figure is not self.figure:
+            return False
+        disagreement, value = result.curves()
+        it = np.arange(1, len(disagreement) + 1)
+        curves["disagreement"].set_data(it, disagreement)
+        curves["value"].set_data(it, value)
+        curves["optimum"].set_ydata([result.optimal_value, result.optimal_value])
+        for ax in curves["axes"]:
+            ax.relim()
+            ax.autoscale_view()  # x on both; y on the value panel (the disagreement's is 0..1)
+        return True
 
     def summary(self) -> str:
         r = self.result
@@ -121,4 +167,10 @@ class TrajectoryExplorer(Explorer):
     def _extra_widgets(self, widgets, controls: dict[str, Any]) -> list:
         again = widgets.Button(description="run again (next seed)", icon="refresh")
         again.on_click(lambda _: self.run_again())
-        return [again]
+        k = int(self.settings["n_iterations"])
+        self._pending_progress = widgets.IntProgress(value=k, min=0, max=k, description=f"{k} / {k}")
+        return [widgets.HBox([again, self._pending_progress])]
+
+    def _build_widgets(self) -> None:
+        super()._build_widgets()
+        self._widgets["progress"] = self._pending_progress
