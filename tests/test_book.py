@@ -21,7 +21,6 @@ import re
 import shutil
 import subprocess
 import sys
-import tempfile
 import time
 from pathlib import Path
 
@@ -358,7 +357,7 @@ _PAGE_CHECKS = r"""
 @pytest.fixture(scope="session")
 def rendered_pages(built_book: Path, tmp_path_factory) -> dict[str, dict]:
     """Open every page offline in Chromium; returns the per-page findings (screenshots saved)."""
-    shots = Path(tempfile.mkdtemp(prefix="lpirl-book-screenshots-"))
+    shots = tmp_path_factory.mktemp("screenshots")   # pytest keeps the last three runs
     browser = Chromium(tmp_path_factory.mktemp("chromium-profile"), _offline_prefix())
     findings: dict[str, dict] = {}
     try:
