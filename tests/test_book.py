@@ -113,8 +113,8 @@ def test_each_page_has_a_source_download_button(built_book: Path) -> None:
         )
 
 
-def test_a_page_that_raises_fails_the_build(tmp_path: Path) -> None:
-    """The book's own configuration turns an exception in a page's code into a failed build."""
+def _tiny_book(tmp_path: Path, cells: str) -> subprocess.CompletedProcess:
+    """Build a one-page book with the repository's own configuration and the given code cells."""
     book = tmp_path / "src"
     (book / "book").mkdir(parents=True)
     config = (ROOT / "_config.yml").read_text()
@@ -122,14 +122,28 @@ def test_a_page_that_raises_fails_the_build(tmp_path: Path) -> None:
     (book / "_toc.yml").write_text("format: jb-book\nroot: book/page\n")
     shutil.copy(ROOT / "book" / "references.bib", book / "book" / "references.bib")
     header = (ROOT / "book" / "08_references.md").read_text().split("---", 2)
-    (book / "book" / "page.md").write_text(
-        "---" + header[1] + "---\n\n# A page\n\nMath $x^2$.\n\n"
-        "```{code-cell} ipython3\nraise ValueError('page code raised')\n```\n"
-    )
-    proc = _build(book, tmp_path / "out")
+    (book / "book" / "page.md").write_text("---" + header[1] + "---\n\n# A page\n\nMath $x^2$.\n\n" + cells)
+    return _build(book, tmp_path / "out")
+
+
+def test_a_page_that_raises_fails_the_build(tmp_path: Path) -> None:
+    """The book's own configuration turns an exception in a page's code into a failed build."""
+    proc = _tiny_book(tmp_path, "```{code-cell} ipython3\nraise ValueError('page code raised')\n```\n")
     log = proc.stdout + proc.stderr
     assert proc.returncode != 0, f"a raising page did not fail the build:\n{log[-4000:]}"
     assert "Executing notebook failed" in log, log[-4000:]
+
+
+def test_a_cell_tagged_skip_execution_is_not_run(tmp_path: Path) -> None:
+    """Live widget cells of the labs are tagged skip-execution: the build must not run them."""
+    cells = (
+        "```{code-cell} ipython3\nprint('ran')\n```\n\n"
+        "```{code-cell} ipython3\n:tags: [skip-execution]\nraise RuntimeError('needs a kernel')\n```\n"
+    )
+    proc = _tiny_book(tmp_path, cells)
+    assert proc.returncode == 0, (proc.stdout + proc.stderr)[-4000:]
+    page = (tmp_path / "out" / "_build" / "html" / "book" / "page.html").read_text()
+    assert "ran" in page and "RuntimeError" not in page.split("needs a kernel")[-1]
 
 
 # --------------------------------------------------------------------------- the extension
