@@ -180,12 +180,12 @@ def test_docstring_math_becomes_literal_and_escaped() -> None:
     ]
     out = ext.rst_safe_docstring(lines)
     # the indented formula is a literal block, untouched inside
-    assert out[:4] == ["Solve the LP", "", "::", ""]
+    assert out[:4] == ["Solve the LP", "", ".. code-block:: text", ""]
     assert "    subject to  |R_s| <= R_max," in out
     # prose is escaped outside code spans and roles, which are left alone
     assert "with \\|R_s\\| <= 1 and E[V\\_.(s')]; see ``|x|`` and :func:`lp_irl`." in out
     # numpydoc descriptions, their paragraphs and doctests are not turned into literal blocks
-    assert out.count("::") == 1
+    assert out.count(".. code-block:: text") == 1
     assert "    The reward, \\|R_s\\| <= r_max." in out
     assert ">>> abs(-1) | 0" in out
 

@@ -216,7 +216,7 @@ def _lookup(dotted: str):
 # and displayed formulas as an indented block under a sentence (a block quote that breaks on
 # its first deeper line). They read well in ``help()`` and must not be rewritten for Sphinx, so
 # this hook, run before napoleon, makes them literal for reST: an indented block under a prose
-# line becomes a literal block, and |x| and x_ outside code are escaped.
+# line becomes a plain-text code block, and |x| and x_ outside code are escaped.
 _CODE_SPAN = re.compile(r"(``.+?``|:[\w:.-]+:`[^`]*`|`[^`]*`_?)")
 _ABSOLUTE = re.compile(r"(?<![\\|])\|(?=[^\s|])([^|`]*?[^\s|\\])\|(?!\|)")
 _TRAILING_UNDERSCORE = re.compile(r"(?<=\w)_(?=[^\w{(\[]|$)")
@@ -238,7 +238,7 @@ def rst_safe_docstring(lines: list[str]) -> list[str]:
     r"""Plain-text numpydoc lines -> the same text, safe for reST (see the comment above).
 
     >>> rst_safe_docstring(["Solve", "", "    max x  s.t. |x| <= 1", "       y_ >= 0", "", "Done |R_s|."])
-    ['Solve', '', '::', '', '    max x  s.t. |x| <= 1', '       y_ >= 0', '', 'Done \\|R_s\\|.']
+    ['Solve', '', '.. code-block:: text', '', '    max x  s.t. |x| <= 1', '       y_ >= 0', '', 'Done \\|R_s\\|.']
     """
     out: list[str] = []
     literal_indent: int | None = None   # inside a literal block: lines deeper than this
@@ -264,7 +264,8 @@ def rst_safe_docstring(lines: list[str]) -> list[str]:
             and " : " not in previous  # a numpydoc "name : type" line owns its description
         )
         if starts_block:
-            out += [" " * _indent(previous) + "::", ""]
+            # text, not Python: the formulas are plain-text mathematics
+            out += [" " * _indent(previous) + ".. code-block:: text", ""]
             out.append(line)
             literal_indent = _indent(previous)
         elif line.lstrip().startswith((">>>", "...")) or previous.rstrip().endswith("::"):
