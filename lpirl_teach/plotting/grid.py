@@ -86,6 +86,17 @@ def _mark_goal(world: GridWorld, ax: Axes, *, filled: bool) -> None:
     ax.text(c, r, "G", ha="center", va="center", fontsize=11, fontweight="bold", color="#92400e", zorder=4)
 
 
+def cell_label(value: float) -> str:
+    """A cell's value as printed on the grid: two decimals, never ``-0.00``.
+
+    Solver noise of -1e-9 would otherwise print as a negative zero.
+
+    >>> cell_label(-1e-9), cell_label(0.456)
+    ('0.00', '0.46')
+    """
+    return f"{np.round(float(value), 2) + 0.0:.2f}"
+
+
 def plot_values(
     world: GridWorld,
     values: ArrayLike,
@@ -143,7 +154,7 @@ def plot_values(
                 continue
             # white text on the dark end of the colour map, black on the light end
             dark = norm(v[s]) < 0.55 if cmap in ("viridis", "magma", "inferno", "plasma", "cividis") else False
-            ax.text(c, r + 0.28, f"{v[s]:.2f}", ha="center", va="center", fontsize=7,
+            ax.text(c, r + 0.28, cell_label(v[s]), ha="center", va="center", fontsize=7,
                     color="white" if dark else "black", zorder=4)
     r, c = world.goal
     ax.text(c, r - 0.28, "G", ha="center", va="center", fontsize=8, fontweight="bold", color="#f97316", zorder=4)

@@ -16,6 +16,8 @@ from typing import Any, Callable, Mapping
 
 import numpy as np
 
+from lpirl_teach.plotting.grid import cell_label
+
 __all__ = ["Explorer", "grid_world_from", "check_int_range", "update_heat_map"]
 
 
@@ -76,7 +78,7 @@ def update_heat_map(ax, world, values, *, title: str, symmetric: bool = False) -
     if len(annotations) == len(cells):
         dark_map = image.get_cmap().name in ("viridis", "magma", "inferno", "plasma", "cividis")
         for text, s in zip(annotations, cells):
-            text.set_text(f"{values[s]:.2f}")
+            text.set_text(cell_label(values[s]))
             text.set_color("white" if dark_map and image.norm(values[s]) < 0.55 else "black")
     ax.set_title(title)
 
