@@ -22,12 +22,24 @@ Listed in ``_config.yml`` under ``sphinx.local_extensions``. It does three thing
 
 The ``lpirl-materials`` directive lists the files of ``notebooks/`` or ``exercises/`` with a
 download link each (and a page link when the notebook is itself a page of the book).
+
+**Student assignments.** At ``config-inited`` every ``exercises/<name>/<name>.ipynb`` goes
+through the project's own ``otter assign`` wrapper (:func:`lpirl_teach.grading.assign.assign_one`,
+which fails on a leaked solution line), and only the student notebook is published, as
+``<html>/assignments/<name>.ipynb`` (``html_extra_path`` again, never ``_static``): never the
+source with its solutions, never the autograder zip with the hidden tests. otter takes 10-30 s
+per assignment, so its output is cached in ``exercises/dist/_book_cache/`` (gitignored), keyed
+by a hash of the source notebook and the otter version. The ``lpirl-assignment`` role links a
+chapter to its student notebook, and ``{lpirl-materials} exercises`` with ``:student:`` lists
+them for download.
 """
 
 from __future__ import annotations
 
+import hashlib
 import importlib
 import json
+import os
 import pkgutil
 import posixpath
 import re
@@ -300,6 +312,100 @@ def _strip_cdn_links(app: Sphinx, doctree, docname: str) -> None:
         node.replace_self(nodes.raw(text, text, format="html"))
 
 
+# --------------------------------------------------------------------------- student assignments
+#: Where the student notebooks land in the HTML output.
+ASSIGNMENTS_DIR = "assignments"
+#: The otter cache, under the gitignored exercises/dist/ (what `grading assign` writes to).
+ASSIGN_CACHE = Path("exercises") / "dist" / "_book_cache"
+
+
+def assignment_sources(root: Path) -> list[Path]:
+    """The assignment sources ``exercises/<name>/<name>.ipynb`` of the book at ``root``."""
+    exercises = Path(root) / "exercises"
+    return sorted(p for p in exercises.glob("*/*.ipynb") if p.parent.name == p.stem and p.parent.name != "dist")
+
+
+def _source_key(source: Path) -> str:
+    """Cache key: the source notebook's bytes and the otter version (its output format)."""
+    import otter
+
+    digest = hashlib.sha256(source.read_bytes())
+    digest.update(f"otter {otter.__version__}".encode())
+    return digest.hexdigest()[:16]
+
+
+def student_notebook(source: Path, cache: Path) -> Path:
+    """The student notebook of ``source``, from the cache or a fresh ``otter assign``.
+
+    A fresh run goes to a temporary folder renamed into place when complete, so two builds at
+    once never see half an output. The leak check runs on every use, cached or not.
+    """
+    from lpirl_teach.grading.assign import assign_one, solution_leaks
+
+    final = cache / f"{source.stem}-{_source_key(source)}"
+    student = final / "student" / source.name
+    if not student.is_file():
+        cache.mkdir(parents=True, exist_ok=True)
+        work = Path(tempfile.mkdtemp(prefix=f".{source.stem}-", dir=cache))
+        logger.info("otter assign %s (not cached)", source.name)
+        problems = assign_one(source, work)
+        if problems:
+            shutil.rmtree(work, ignore_errors=True)
+            raise ExtensionError("otter assign: " + "\n".join(problems))
+        try:
+            os.rename(work, final)
+        except OSError:   # another build finished the same key first
+            shutil.rmtree(work, ignore_errors=True)
+    problems = solution_leaks(source, student)
+    if problems:
+        raise ExtensionError(f"the student notebook of {source.name} leaks: " + "\n".join(problems))
+    return student
+
+
+def _stage_assignments(app: Sphinx, config) -> None:
+    root = Path(app.srcdir)
+    sources = assignment_sources(root)
+    app._lpirl_assignments = {}
+    if not sources:
+        return
+    staging = Path(tempfile.mkdtemp(prefix="lpirl-book-assignments-"))
+    (staging / ASSIGNMENTS_DIR).mkdir()
+    for source in sources:
+        student = student_notebook(source, root / ASSIGN_CACHE)
+        # Only the student notebook: the autograder folder next to it has the hidden tests.
+        shutil.copyfile(student, staging / ASSIGNMENTS_DIR / source.name)
+        app._lpirl_assignments[source.stem] = source
+    app._lpirl_assignments_staging = staging
+    config.html_extra_path = [*config.html_extra_path, str(staging)]
+
+
+def _cleanup_assignments(app: Sphinx, exception: Exception | None) -> None:
+    staging = getattr(app, "_lpirl_assignments_staging", None)
+    if staging is not None:
+        shutil.rmtree(staging, ignore_errors=True)
+
+
+def _assignment_uri(env, name: str) -> str:
+    """The link from the current page to ``<html>/assignments/<name>.ipynb``."""
+    return posixpath.relpath(f"{ASSIGNMENTS_DIR}/{name}.ipynb", posixpath.dirname(env.docname) or ".")
+
+
+def assignment_role(name, rawtext, text, lineno, inliner, options=None, content=None):
+    """``{lpirl-assignment}`hw1_values``` -- a download link to the student notebook."""
+    env = inliner.document.settings.env
+    assignments = getattr(env.app, "_lpirl_assignments", {})
+    target = text.strip()
+    if target not in assignments:
+        msg = inliner.reporter.warning(
+            f"no assignment {target!r}: expected one of {sorted(assignments)} "
+            "(exercises/<name>/<name>.ipynb)", line=lineno)
+        return [inliner.problematic(rawtext, rawtext, msg)], [msg]
+    env.note_dependency(str(assignments[target]))
+    ref = nodes.reference(rawtext, "", refuri=_assignment_uri(env, target), classes=["lpirl-assignment"])
+    ref += nodes.literal(text=f"{target}.ipynb")
+    return [ref], []
+
+
 # --------------------------------------------------------------------------- course materials
 class MaterialsDirective(SphinxDirective):
     """``{lpirl-materials} notebooks`` -- a list of the folder's notebooks with download links.
@@ -307,17 +413,20 @@ class MaterialsDirective(SphinxDirective):
     Notebooks in sub-folders are listed too, except in generated or hidden ones (``dist``,
     ``.ipynb_checkpoints``). With ``:no-download:`` the list names each notebook and its path
     but offers no file: the assignment sources hold their solutions and must not be published
-    on the students' site.
+    on the students' site. With ``:student:`` (for ``exercises``) each assignment links to its
+    generated student notebook instead (see :func:`student_notebook`).
     """
 
     required_arguments = 1
     has_content = False
-    option_spec = {"no-download": directives.flag}
+    option_spec = {"no-download": directives.flag, "student": directives.flag}
 
     def run(self) -> list[nodes.Node]:
         folder = self.arguments[0].strip("/")
         root = Path(self.env.srcdir)
         offer_download = "no-download" not in self.options
+        if "student" in self.options:
+            return [self._student_list()]
         paths = sorted(
             p
             for p in (root / folder).rglob("*.ipynb")
@@ -354,6 +463,23 @@ class MaterialsDirective(SphinxDirective):
             items += nodes.list_item("", para)
         return [items]
 
+    def _student_list(self) -> nodes.Node:
+        assignments = getattr(self.env.app, "_lpirl_assignments", {})
+        if not assignments:
+            return nodes.paragraph(text="(The book has no assignments yet.)")
+        items = nodes.bullet_list()
+        for name, source in sorted(assignments.items()):
+            self.env.note_dependency(str(source))
+            para = nodes.paragraph()
+            para += nodes.strong(text=_notebook_title(source))
+            para += nodes.Text(" (")
+            ref = nodes.reference("", "", refuri=_assignment_uri(self.env, name), classes=["lpirl-assignment"])
+            ref += nodes.literal(text=f"{name}.ipynb")
+            para += ref
+            para += nodes.Text(")")
+            items += nodes.list_item("", para)
+        return items
+
 
 def _doc_uri(env, docname: str) -> str:
     return posixpath.relpath(docname, posixpath.dirname(env.docname)) + ".html"
@@ -384,4 +510,8 @@ def setup(app: Sphinx) -> dict:
     app.connect("autodoc-process-docstring", _process_docstring, priority=400)
     app.add_directive("lpirl-api", ApiDirective)
     app.add_directive("lpirl-materials", MaterialsDirective)
+    # After the MathJax staging, still before Sphinx validates html_extra_path.
+    app.connect("config-inited", _stage_assignments, priority=110)
+    app.connect("build-finished", _cleanup_assignments)
+    app.add_role("lpirl-assignment", assignment_role)
     return {"version": "1.0", "parallel_read_safe": True, "parallel_write_safe": True}
