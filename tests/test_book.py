@@ -113,6 +113,61 @@ def test_each_page_has_a_source_download_button(built_book: Path) -> None:
         )
 
 
+# Each assignment is linked from the chapter it belongs to (and all from the introduction).
+ASSIGNMENT_PAGES = {
+    "hw1_values": "book/02_rl_review.html",
+    "hw2_finite_lp_irl": "book/04_lp_irl_finite.html",
+    "hw3_large_state": "book/05_lp_irl_large.html",
+}
+
+
+def test_student_assignments_are_published_without_solutions(built_book: Path) -> None:
+    """Only the otter student notebooks reach the site; none leaks a solution; the links work."""
+    from lpirl_teach.grading.assign import solution_leaks, solution_lines
+
+    published = built_book / "assignments"
+    assert sorted(p.name for p in published.iterdir()) == sorted(f"{n}.ipynb" for n in ASSIGNMENT_PAGES)
+    for name in ASSIGNMENT_PAGES:
+        source = ROOT / "exercises" / name / f"{name}.ipynb"
+        student = published / f"{name}.ipynb"
+        lines, _ = solution_lines(json.loads(source.read_text()))
+        assert lines, f"{source} has no marked solution lines: the leak check would be vacuous"
+        assert solution_leaks(source, student) == []
+        text = student.read_text()
+        assert "BEGIN SOLUTION" not in text and "# SOLUTION" not in text, f"{student.name} has solution markers"
+        assert "hidden: true" not in text, f"{student.name} has hidden tests"
+    # neither the sources with solutions nor an autograder zip anywhere in the site
+    assert not list(built_book.rglob("*.zip")), "an autograder zip was published"
+    for path in built_book.rglob("*.ipynb"):
+        if path.parent != published:
+            assert not solution_lines(json.loads(path.read_text()))[0], f"{path} holds solutions"
+    href = re.compile(r'href="([^"#]*assignments/[^"#]+\.ipynb)"')
+    for page, names in [("book/01_introduction.html", list(ASSIGNMENT_PAGES)),
+                        *[(p, [n]) for n, p in ASSIGNMENT_PAGES.items()]]:
+        html = built_book / page
+        links = href.findall(html.read_text(encoding="utf-8"))
+        for name in names:
+            mine = [link for link in links if link.endswith(f"/{name}.ipynb")]
+            assert mine, f"{page} does not link the student notebook {name}.ipynb"
+            for link in mine:
+                target = (html.parent / link).resolve()
+                assert target == (published / f"{name}.ipynb").resolve() and target.is_file(), (
+                    f"{page}: the link {link} does not resolve to the published notebook")
+
+
+def test_student_notebook_cache_is_keyed_by_the_source(tmp_path: Path) -> None:
+    """A changed source (or otter version) gets a new cache entry; an unchanged one reuses it."""
+    ext = _extension()
+    source = tmp_path / "hw" / "hw.ipynb"
+    source.parent.mkdir()
+    source.write_text('{"cells": [], "metadata": {}, "nbformat": 4, "nbformat_minor": 5}')
+    key = ext._source_key(source)
+    assert key == ext._source_key(source)
+    source.write_text(source.read_text().replace('"metadata": {}', '"metadata": {"x": 1}'))
+    assert ext._source_key(source) != key
+    assert [p.name for p in ext.assignment_sources(ROOT)] == sorted(f"{n}.ipynb" for n in ASSIGNMENT_PAGES)
+
+
 def _tiny_book(tmp_path: Path, cells: str) -> subprocess.CompletedProcess:
     """Build a one-page book with the repository's own configuration and the given code cells."""
     book = tmp_path / "src"
