@@ -7,7 +7,7 @@ table gives the median and the 90th percentile of the wall time, and the median 
 this process (the wall time on a loaded machine includes waiting for a core). The target is a
 median under 200 ms for the 5 x 5 and 10 x 10 worlds.
 
-Run:  .venv/bin/python benchmarks/bench_widgets.py [--blas-threads N] [--changes 20]
+Run:  .venv/bin/python benchmarks/bench_widgets.py [--blas-threads N] [--changes 20] [--explorers reward imitation]
 
 The labs set OPENBLAS_NUM_THREADS=1 before numpy is imported; ``--blas-threads`` shows why
 (OpenBLAS threads make the 100 x 100 solves of the 10 x 10 world slower on a shared machine).
@@ -24,6 +24,8 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--blas-threads", type=int, default=1, help="OPENBLAS_NUM_THREADS (the labs use 1)")
     parser.add_argument("--changes", type=int, default=20, help="control changes per row")
+    parser.add_argument("--explorers", nargs="+", default=None, metavar="NAME",
+                        choices=("planning", "reward", "imitation"), help="only these explorers' rows")
     args = parser.parse_args()
     if "numpy" in sys.modules:
         raise RuntimeError("numpy was imported before the BLAS thread count could be set")
@@ -53,13 +55,20 @@ def main() -> None:
             ("reward recovery", n, "goal_col", cycle(list(range(n))), {}),
             ("reward recovery", n, "formulation", cycle(["sparse", "lecture erratum"]), {}),
             ("reward recovery", n, "formulation", cycle(["sparse", "dense"]), {}),
+            # every lambda new: the dense and the sparse LP solved at each change (no reuse)
+            ("reward recovery", n, "l1_penalty", cycle(list(np.round(np.linspace(0.0, 8.0, 20), 3))),
+             {"formulation": "dense"}),
             ("imitation", n, "n_demonstrations", cycle(list(range(2, 22))), {}),
             ("imitation", n, "changed_noise", cycle(list(np.round(np.linspace(0.35, 0.8, 10), 3))), {}),
+            ("imitation", n, "l1_penalty", cycle(list(np.round(np.linspace(0.5, 8.0, 20), 3))), {}),
         ]
+    if args.explorers:
+        rows = [r for r in rows if r[0].split()[0] in args.explorers]
     classes = {"planning": PlanningExplorer, "reward recovery": RewardRecoveryExplorer, "imitation": ImitationExplorer}
 
     print(f"OPENBLAS_NUM_THREADS={args.blas_threads}, {k} changes per row, times in ms")
-    header = f"{'explorer':<16} {'grid':>5}  {'control':<16} {'values':<22} {'median':>7} {'p90':>7} {'cpu med':>8}"
+    header = (f"{'explorer':<16} {'grid':>5}  {'control':<16} {'values':<22} {'also':<18} {'median':>7} {'p90':>7} "
+              f"{'cpu med':>8}")
     print(header)
     print("-" * len(header))
     for name, n, control, values, kwargs in rows:
@@ -79,7 +88,8 @@ def main() -> None:
             if image.value == before and not explorer.message:
                 raise RuntimeError(f"{name} {control}={value!r}: the figure did not change")
         label = f"{values[0]}..{values[-1]}" if control != "formulation" else "/".join(dict.fromkeys(values))
-        print(f"{name:<16} {n:>2}x{n:<2}  {control:<16} {label:<22} {1000 * np.median(walls):7.1f} "
+        also = ",".join(f"{k}={v}" for k, v in kwargs.items())
+        print(f"{name:<16} {n:>2}x{n:<2}  {control:<16} {label:<22} {also:<18} {1000 * np.median(walls):7.1f} "
               f"{1000 * np.percentile(walls, 90):7.1f} {1000 * np.median(cpus):8.1f}")
 
 

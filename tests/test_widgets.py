@@ -338,3 +338,68 @@ def test_imitation_explorer_more_noise_lowers_the_optimum():
     assert explorer.result.optimal_return_after < same.optimal_return_after
     assert all(a <= explorer.result.optimal_return_after + 1e-9 for a in explorer.result.returns_after)
     assert explorer.update(n_demonstrations=0) is False and "n_demonstrations" in explorer.message
+
+
+def _same_transfer(a, b) -> bool:
+    return (a.names == b.names
+            and all(np.array_equal(getattr(a, f), getattr(b, f))
+                    for f in ("returns_before", "returns_after", "optimal_fractions_after"))
+            and (a.optimal_return_before, a.optimal_return_after) == (b.optimal_return_before, b.optimal_return_after)
+            and a.rewards.keys() == b.rewards.keys()
+            and all(np.array_equal(a.rewards[k], b.rewards[k]) for k in a.rewards))
+
+
+def test_imitation_explorer_reuses_work_and_shows_what_a_fresh_explorer_shows(monkeypatch):
+    import lpirl_teach.experiments.imitation as experiments
+    from lpirl_teach.widgets import ImitationExplorer
+
+    solves = {"demos": 0, "full": 0, "compare": 0}
+
+    def counting(name, function):
+        def wrapper(*args, **kwargs):
+            solves[name] += 1
+            return function(*args, **kwargs)
+        return wrapper
+
+    monkeypatch.setattr(experiments, "lp_irl_from_demonstrations",
+                        counting("demos", experiments.lp_irl_from_demonstrations))
+    monkeypatch.setattr(experiments, "lp_irl", counting("full", experiments.lp_irl))
+    monkeypatch.setattr(experiments, "compare_methods", counting("compare", experiments.compare_methods))
+    explorer = ImitationExplorer(n_demonstrations=4)
+    explorer.png()
+    # what each change may solve again: (compare_methods runs, LPs from demonstrations, full-policy LPs)
+    steps = [({"n_demonstrations": 6}, (1, 1, 0)),   # new demonstrations; lambda = 4 as in compare_methods
+             ({"changed_noise": 0.7}, (0, 0, 0)),    # the same learning run and rewards, re-planned
+             ({"l1_penalty": 2.0}, (0, 1, 1)),       # two new LPs, no new learning run
+             ({"changed_noise": 0.5}, (0, 0, 0)),
+             ({"l1_penalty": 4.0}, (0, 0, 0))]       # back to values seen before: all reused
+    for change, expected in steps:
+        before = dict(solves)
+        assert explorer.update(**change)
+        assert tuple(solves[k] - before[k] for k in ("compare", "demos", "full")) == expected, change
+        png = explorer.png()
+        fresh = ImitationExplorer(**explorer.settings)
+        assert _same_transfer(explorer.result, fresh.result), change
+        assert png == fresh.png(), change  # the bars updated in place are the pixels of a fresh figure
+
+
+def test_reward_explorer_reuses_lp_answers_across_formulations(monkeypatch):
+    import lpirl_teach.irl.finite as finite
+
+    calls = []
+    original = finite.lp_irl
+    monkeypatch.setattr(finite, "lp_irl", lambda *a, **k: calls.append(k["method"]) or original(*a, **k))
+    explorer = RewardRecoveryExplorer(sweep=False, n=5, l1_penalty=1.05)
+    assert calls == ["sparse"]
+    assert explorer.update(formulation="dense")
+    assert calls == ["sparse", "dense"]  # the sparse comparison is the answer already shown
+    state = explorer.result
+    assert state.comparison.method == "sparse" and state.result.method == "dense"
+    assert explorer.update(formulation="sparse") and explorer.update(formulation="dense")
+    assert calls == ["sparse", "dense"]
+    fresh = RewardRecoveryExplorer(sweep=False, **{k: v for k, v in explorer.settings.items()})
+    np.testing.assert_array_equal(explorer.result.result.reward, fresh.result.result.reward)
+    np.testing.assert_array_equal(explorer.result.comparison.reward, fresh.result.comparison.reward)
+    assert explorer.result.result.objective == fresh.result.result.objective
+    assert explorer.update(l1_penalty=2.0)
+    assert calls[-2:] == ["sparse", "dense"]  # a new lambda is solved

@@ -92,6 +92,11 @@ class Comparison:
     visited : ndarray of bool, shape (S,)
         The states the demonstrations visit.
     demonstrations : Trajectories
+    l1_penalty : float
+    unvisited : str
+    scale_penalty : bool
+        The settings LP-IRL ran with (so that :func:`transfer_experiment` can reuse ``reward``
+        for the same lambda instead of solving the same LP again).
     """
 
     policies: dict
@@ -102,6 +107,9 @@ class Comparison:
     estimated_policy: NDArray[np.int_]
     visited: NDArray[np.bool_]
     demonstrations: Trajectories
+    l1_penalty: float = 4.0
+    unvisited: str = "exclude"
+    scale_penalty: bool = True
 
 
 def compare_methods(
@@ -191,6 +199,9 @@ def compare_methods(
         estimated_policy=irl.estimated_policy,
         visited=irl.visited,
         demonstrations=demos,
+        l1_penalty=l1_penalty,
+        unvisited=unvisited,
+        scale_penalty=bool(scale_penalty),
     )
 
 
@@ -303,6 +314,7 @@ def transfer_experiment(
     horizon: int = 20,
     l1_penalties=(0.0, 1.05, 4.0),
     comparison: Comparison | None = None,
+    cache: dict | None = None,
 ) -> TransferResult:
     """Learn in ``world``, then act in ``changed_world``: the same task, other dynamics or start.
 
@@ -324,7 +336,15 @@ def transfer_experiment(
     comparison : Comparison, optional
         A :func:`compare_methods` result for ``world`` to reuse (its demonstrations and
         copied policies), e.g. to try several changed worlds without learning again; then
-        ``n_demonstrations``, ``seed`` and ``horizon`` are not used.
+        ``n_demonstrations``, ``seed`` and ``horizon`` are not used. Its own LP-IRL reward is
+        reused for a lambda equal to the one it was computed with.
+    cache : dict, optional
+        A dict the caller keeps between calls (a live explorer does): what depends only on
+        inputs that come back -- the optimal policy and optimal actions of a world, the reward
+        recovered for a lambda from the expert's whole policy, and from the same
+        demonstrations object -- is stored in it and taken from it on the next call instead of
+        being computed again. The answer is the same with or without it (the same functions
+        of the same inputs).
 
     Returns
     -------
@@ -336,6 +356,12 @@ def transfer_experiment(
     >>> result = transfer_experiment(GridWorld(), wall, l1_penalties=(4.0,))
     >>> i = result.names.index("LP-IRL full policy, lambda=4")
     >>> bool(np.isclose(result.returns_after[i], result.optimal_return_after))  # true reward back
+    True
+    >>> cache = {}
+    >>> first = transfer_experiment(GridWorld(), wall, l1_penalties=(4.0,), cache=cache)
+    >>> again = transfer_experiment(GridWorld(), wall, l1_penalties=(4.0,), cache=cache)  # no LP solved
+    >>> bool(np.array_equal(first.returns_after, result.returns_after)
+    ...      and np.array_equal(again.returns_after, result.returns_after))
     True
     """
     if changed_world.n != world.n or changed_world.goal != world.goal:
@@ -354,8 +380,17 @@ def transfer_experiment(
             f"world has {S}"
         )
     base = comparison
-    expert = policy_iteration(mdp).policy
-    new_mask = optimal_actions(new_mdp)
+    cache = {} if cache is None else cache
+
+    def remember(key: tuple, compute):
+        # GridWorld is a frozen dataclass: equal worlds hash equal and have the same MDP.
+        if key not in cache:
+            cache[key] = compute()
+        return cache[key]
+
+    expert = remember(("optimal policy", world), lambda: policy_iteration(mdp).policy)
+    new_expert = remember(("optimal policy", changed_world), lambda: policy_iteration(new_mdp).policy)
+    new_mask = remember(("optimal actions", changed_world), lambda: optimal_actions(new_mdp))
     open_states = _open_states(changed_world)
 
     names, before, after, fractions = [], [], [], []
@@ -375,12 +410,24 @@ def transfer_experiment(
     for lam in l1_penalties:
         lam = check_nonnegative("l1_penalties", lam)
         label = f"lambda={lam:g}"
-        from_demos = lp_irl_from_demonstrations(mdp, base.demonstrations, l1_penalty=lam, fill=fill,
-                                                unvisited="exclude", scale_penalty=True).reward
-        full = denoise_reward(lp_irl(mdp, expert, l1_penalty=lam).reward)
+        if lam == base.l1_penalty and base.unvisited == "exclude" and base.scale_penalty:
+            # compare_methods solved this very LP (same demonstrations, fill, lambda, scaling)
+            from_demos = base.reward
+        else:
+            # Keyed by the demonstrations object (and the fill, which comes from the same
+            # comparison); the object is kept in the entry, so an id reused later is detected.
+            key = ("reward from demonstrations", world, lam, id(base.demonstrations))
+            hit = cache.get(key)
+            if hit is None or hit[0] is not base.demonstrations or not np.array_equal(hit[1], fill):
+                reward = lp_irl_from_demonstrations(mdp, base.demonstrations, l1_penalty=lam, fill=fill,
+                                                    unvisited="exclude", scale_penalty=True).reward
+                hit = cache[key] = (base.demonstrations, fill, reward)
+            from_demos = hit[2]
+        full = remember(("reward from the whole policy", world, lam),
+                        lambda: denoise_reward(lp_irl(mdp, expert, l1_penalty=lam).reward))
         for kind, reward in (("demos", from_demos), ("full policy", full)):
             name = f"LP-IRL {kind}, {label}"
-            rewards[name] = reward
+            rewards[name] = reward.copy()  # the cache keeps its own
             add(name, policy_iteration(mdp, R=reward).policy, policy_iteration(new_mdp, R=reward).policy)
     return TransferResult(
         names=tuple(names),
@@ -388,7 +435,7 @@ def transfer_experiment(
         returns_after=np.array(after),
         optimal_fractions_after=np.array(fractions),
         optimal_return_before=expected_return(mdp, expert),
-        optimal_return_after=expected_return(new_mdp, policy_iteration(new_mdp).policy),
+        optimal_return_after=expected_return(new_mdp, new_expert),
         rewards=rewards,
         policies_after=policies_after,
     )

@@ -53,7 +53,19 @@ class ImitationExplorer(Explorer):
     DEFAULTS = {"n": 5, "noise": 0.3, "gamma": 0.9, "goal_row": 0, "goal_col": 4, "changed_noise": 0.5,
                 "n_demonstrations": 10, "horizon": 20, "seed": 0, "l1_penalty": 4.0}
     FIGSIZE = (10.0, 5.2)
-    BLIT = False
+    #: Entries of the transfer cache kept at most (each is an array of S numbers or a policy).
+    CACHE_SIZE = 256
+
+    def __init__(self, **settings: Any) -> None:
+        # What a change of one control leaves valid, reused (same functions of the same
+        # inputs, so the numbers are those of a fresh explorer): the grid worlds (their MDPs
+        # are built once), the learning run in the original world, and transfer_experiment's
+        # cache (optimal policies, optimal actions, the rewards recovered per lambda).
+        self._worlds: dict = {}
+        self._comparison_key = None
+        self._comparison = None
+        self._transfer_cache: dict = {}
+        super().__init__(**settings)
 
     def _adjust(self, candidate: dict[str, Any], changed: Mapping[str, Any]) -> dict[str, Any]:
         from lpirl_teach.widgets.planning import _follow_corner
@@ -65,29 +77,113 @@ class ImitationExplorer(Explorer):
         from lpirl_teach.experiments.imitation import compare_methods, transfer_experiment
         from lpirl_teach.mdp import check_nonnegative
 
-        world = grid_world_from(settings, max_n=MAX_N)
+        world = self._world(grid_world_from(settings, max_n=MAX_N))
         changed = float(settings["changed_noise"])
         if not np.isfinite(changed) or not 0.0 <= changed <= 1.0:
             raise ValueError(f"changed_noise must be a probability in [0, 1], got {settings['changed_noise']!r}")
-        changed_world = GridWorld(n=world.n, noise=changed, gamma=world.gamma, goal=world.goal)
+        changed_world = self._world(GridWorld(n=world.n, noise=changed, gamma=world.gamma, goal=world.goal))
         m = check_int_range("n_demonstrations", settings["n_demonstrations"], 1, 500)
         horizon = check_int_range("horizon", settings["horizon"], 1, 200)
         seed = check_int_range("seed", settings["seed"], 0, 2**31 - 1)
         lam = check_nonnegative("l1_penalty (lambda)", settings["l1_penalty"])
-        key = (world.n, world.noise, world.gamma, world.goal, m, seed, horizon)
-        if getattr(self, "_comparison_key", None) != key:
+        key = (world, m, seed, horizon)
+        if self._comparison_key != key:
             # The learning run in the original world is shared by every changed world and lambda.
             self._comparison = compare_methods(world, m, seed=seed, horizon=horizon)
             self._comparison_key = key
+        if len(self._transfer_cache) > self.CACHE_SIZE:
+            self._transfer_cache.clear()
         return transfer_experiment(world, changed_world, n_demonstrations=m, seed=seed, horizon=horizon,
-                                   l1_penalties=(lam,), comparison=self._comparison)
+                                   l1_penalties=(lam,), comparison=self._comparison,
+                                   cache=self._transfer_cache)
+
+    def png(self) -> bytes:
+        """The figure as PNG bytes; see :meth:`Explorer.png`.
+
+        A figure drawn afresh (a new lambda relabels the bars, a new x range) is laid out and
+        rendered by one draw, without the second draw that keeps a background: the background
+        is made only when the next frame updates the bars in place, by one draw of the frame
+        alone. Frames painted over it are the pixels of a full draw (a test compares them).
+        """
+        import io
+
+        from PIL import Image
+
+        canvas = self.figure.canvas
+        if self._layout_pending:
+            canvas.draw()
+            self.figure.set_layout_engine("none")
+            self._layout_pending = False
+            self._background = None
+            buffer = io.BytesIO()
+            Image.fromarray(np.asarray(canvas.buffer_rgba())).save(buffer, format="png", compress_level=1)
+            return buffer.getvalue()
+        if self._background is None:
+            dynamic = self._dynamic_artists()
+            # The draw of the frame alone moves the title; keep where the full draw put it.
+            positions = [(a, a.get_position()) for a in dynamic if hasattr(a, "get_position")
+                         and not hasattr(a, "get_subplotspec")]
+            for artist in dynamic:
+                artist.set_visible(False)
+            canvas.draw()
+            self._background = canvas.copy_from_bbox(self.figure.bbox)
+            for artist in dynamic:
+                artist.set_visible(True)
+            for artist, position in positions:
+                artist.set_position(position)
+        return super().png()
+
+    def _dynamic_artists(self) -> list:
+        """Everything that touches the bars, in the order of a full draw: the bars start on the
+        left spine and its tick marks (drawn over them), grid lines sit between the bars and
+        the optimum lines."""
+        ax = self.figure.axes[0]
+        ticks = ax.xaxis.get_major_ticks() + ax.yaxis.get_major_ticks()
+        gridlines = {t.gridline for t in ticks}
+        marks = [line for t in ticks for line in (t.tick1line, t.tick2line) if line.get_visible()]
+        artists = (super()._dynamic_artists() + marks
+                   + [spine for spine in ax.spines.values() if spine.get_visible()])
+        # A full draw paints grid lines and tick marks with their axis (zorder 1.5), above the bars.
+        on_axis = gridlines | set(marks)
+        return sorted(artists, key=lambda a: ax.xaxis.get_zorder() if a in on_axis else a.get_zorder())
+
+    def _world(self, world):
+        """The explorer's own instance of an equal world: its MDP (a cached property) is built once."""
+        if len(self._worlds) > 16:
+            self._worlds.clear()
+        return self._worlds.setdefault(world, world)
 
     def _draw(self, result) -> None:
         from lpirl_teach.plotting.imitation import plot_transfer
 
         ax = self.figure.subplots()
-        plot_transfer(result, ax, title=(f"{self.settings['n_demonstrations']} demonstrations: "
-                                         f"noise {self.settings['noise']:g} -> {self.settings['changed_noise']:g}"))
+        plot_transfer(result, ax, title=self._title())
+        self._drawn = {"ax": ax, "names": result.names, "xlim": ax.get_xlim()}
+
+    def _title(self) -> str:
+        return (f"{self.settings['n_demonstrations']} demonstrations: "
+                f"noise {self.settings['noise']:g} -> {self.settings['changed_noise']:g}")
+
+    def _update_artists(self, result) -> bool:
+        """New bar lengths, optimum lines and title on the drawn axes, when the policies (the
+        tick labels) and the x range (its ticks) are those of the figure; else False."""
+        drawn = getattr(self, "_drawn", None)
+        if drawn is None or drawn["ax"].figure is not self.figure or drawn["names"] != result.names:
+            return False
+        ax = drawn["ax"]
+        before, after = ax.containers[:2]
+        for bars, widths in ((before, result.returns_before), (after, result.returns_after)):
+            for bar, width in zip(bars, widths):
+                bar.set_width(width)
+        lines = ax.get_lines()  # plot_transfer's two optimum lines, original then changed
+        for line, x in zip(lines, (result.optimal_return_before, result.optimal_return_after)):
+            line.set_xdata([x, x])
+        ax.relim()
+        ax.autoscale_view()
+        if ax.get_xlim() != drawn["xlim"]:
+            return False  # other ticks: the figure is drawn afresh
+        ax.set_title(self._title())
+        return True
 
     def summary(self) -> str:
         r = self.result

@@ -41,6 +41,8 @@ FORMULATIONS = ("sparse", "dense", "lecture erratum")
 EXPERTS = ("optimal", "edited")
 #: A recovered reward entry counts as non-zero above this (the solvers work to ~1e-9).
 NONZERO_TOL = 1e-6
+#: LP answers the explorer keeps (see ``RewardRecoveryExplorer._lp_cache``).
+LP_CACHE_SIZE = 128
 #: How many times the sweep may double its largest lambda looking for the collapse to R = 0.
 MAX_DOUBLINGS = 6
 
@@ -152,6 +154,9 @@ class RewardRecoveryExplorer(Explorer):
     def __init__(self, *, sweep: bool = True, **settings: Any) -> None:
         self._sweep: LambdaSweep | None = None
         self._expert_cache: dict = {}
+        #: LP answers by (world, expert, R_max, lambda, formulation): toggling the formulation
+        #: or returning to a lambda reuses them (the same solver on the same problem).
+        self._lp_cache: dict = {}
         self._progress: Callable[[float], None] | None = None
         super().__init__(**settings)
         if sweep:
@@ -205,16 +210,29 @@ class RewardRecoveryExplorer(Explorer):
         if settings["formulation"] not in FORMULATIONS:
             raise ValueError(f"formulation must be one of {FORMULATIONS}, got {settings['formulation']!r}")
         expert, edited = self._expert(world, settings)
+        key = self._sweep_key(world, expert, r_max)
+
+        def solve(kind: tuple, compute: Callable[[], Any]):
+            if len(self._lp_cache) > LP_CACHE_SIZE:
+                self._lp_cache.clear()
+            entry = (key, lam, kind)
+            if entry not in self._lp_cache:
+                self._lp_cache[entry] = compute()
+            return self._lp_cache[entry]
+
         comparison = None
         if settings["formulation"] == "lecture erratum":
             action = check_int_range("erratum_action", settings["erratum_action"], 0, world.mdp.n_actions - 1)
-            result = erratum_lp_irl(world.mdp, expert, action=action, l1_penalty=lam, r_max=r_max)
-        elif settings["formulation"] == "dense":
-            result = lp_irl(world.mdp, expert, l1_penalty=lam, r_max=r_max, method="dense")
-            comparison = lp_irl(world.mdp, expert, l1_penalty=lam, r_max=r_max, method="sparse")
+            result = solve(("erratum", action), lambda: erratum_lp_irl(world.mdp, expert, action=action,
+                                                                       l1_penalty=lam, r_max=r_max))
         else:
-            result = lp_irl(world.mdp, expert, l1_penalty=lam, r_max=r_max, method="sparse")
-        key = self._sweep_key(world, expert, r_max)
+            sparse = solve(("sparse",), lambda: lp_irl(world.mdp, expert, l1_penalty=lam, r_max=r_max,
+                                                       method="sparse"))
+            result = sparse
+            if settings["formulation"] == "dense":
+                result = solve(("dense",), lambda: lp_irl(world.mdp, expert, l1_penalty=lam, r_max=r_max,
+                                                          method="dense"))
+                comparison = sparse
         sweep = self._sweep if self._sweep is not None and self._sweep.key == key else None
         return RewardState(world=world, expert=expert, edited_cells=edited, result=result,
                            formulation=settings["formulation"], comparison=comparison,
