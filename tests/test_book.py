@@ -39,7 +39,10 @@ def _jupyter_book() -> str:
 
 
 def _build(source: Path, output: Path) -> subprocess.CompletedProcess:
-    env = {**os.environ, "MPLBACKEND": "Agg", "PYDEVD_DISABLE_FILE_VALIDATION": "1"}
+    # No MPLBACKEND (scripts/test.sh exports Agg for the other tests): the page kernels inherit
+    # it, and under Agg plt.show() draws nothing, which left the book without figures.
+    env = {k: v for k, v in os.environ.items() if k != "MPLBACKEND"}
+    env["PYDEVD_DISABLE_FILE_VALIDATION"] = "1"
     return subprocess.run(
         [_jupyter_book(), "build", "--all", str(source), "-W", "--keep-going", "--path-output", str(output)],
         capture_output=True,
@@ -103,6 +106,29 @@ def test_book_builds_with_local_mathjax_and_no_cdn(built_book: Path) -> None:
                 )
         if 'class="math' in text:
             assert "mathjax/tex-chtml.js" in text, f"{page.name} has math but no local MathJax"
+
+
+def _code_cells(markdown: str) -> list[str]:
+    """The executed code cells of a MyST page (not the ```python blocks of solutions)."""
+    return re.findall(r"^```\{code-cell\}[^\n]*\n(.*?)^```", markdown, flags=re.S | re.M)
+
+
+def test_pages_that_draw_have_figures(built_book: Path) -> None:
+    """A page whose code draws with plt.show() has its figures as images in the HTML.
+
+    A kernel that inherits MPLBACKEND=Agg draws nothing on plt.show(): the pages then built
+    with zero warnings and no figures at all, and the image checks below passed vacuously.
+    """
+    drawing = 0
+    for source in sorted((ROOT / "book").glob("*.md")):
+        shows = sum(cell.count("plt.show()") for cell in _code_cells(source.read_text()))
+        if not shows:
+            continue
+        drawing += 1
+        page = built_book / "book" / f"{source.stem}.html"
+        images = page.read_text(encoding="utf-8").count("<img")
+        assert images >= 1, f"{page.name}: {shows} plt.show() in its code, but no figure in the page"
+    assert drawing >= 4, "expected the chapters that draw figures to be found"
 
 
 def test_each_page_has_a_source_download_button(built_book: Path) -> None:
