@@ -6,6 +6,9 @@ the noise of the *changed* world. Each change runs
 DAgger (interactive) and LP-IRL plus planning (active) learn from the same demonstrations in the
 original grid world, then act in the changed one -- the copied policies carried over cell by
 cell, LP-IRL's recovered reward re-planned in the new dynamics (``book/03_imitation_learning.md``).
+What a change leaves valid is reused, never approximated: the learning run (unless the world,
+the demonstrations or the seed change), the rewards recovered per lambda and the optimal
+policies (``transfer_experiment(cache=...)``), and the figure, whose bars are updated in place.
 """
 
 from __future__ import annotations
