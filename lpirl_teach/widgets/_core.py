@@ -9,6 +9,7 @@ and the explorers run headless (tests call :meth:`Explorer.update` directly).
 
 from __future__ import annotations
 
+import abc
 import html
 import io
 import time
@@ -83,7 +84,7 @@ def update_heat_map(ax, world, values, *, title: str, symmetric: bool = False) -
     ax.set_title(title)
 
 
-class Explorer:
+class Explorer(abc.ABC):
     """Base class: settings -> validated -> computed -> drawn, with a message on bad input.
 
     Subclasses define ``DEFAULTS`` (the settings and their initial values), ``_compute``
@@ -258,12 +259,13 @@ class Explorer:
         """Settings that follow others (e.g. the goal corner when the grid grows)."""
         return candidate
 
+    @abc.abstractmethod
     def _compute(self, settings: Mapping[str, Any]) -> Any:
-        raise NotImplementedError
+        """Settings -> a result object; ``ValueError``/``TypeError`` with a message on bad input."""
 
+    @abc.abstractmethod
     def _draw(self, result: Any) -> None:
         """Draw ``result`` on the (cleared) figure."""
-        raise NotImplementedError
 
     def _update_artists(self, result: Any) -> bool:
         """Update the existing artists for ``result``; False when a full redraw is needed."""
