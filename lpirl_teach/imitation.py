@@ -30,7 +30,14 @@ import scipy.optimize as opt
 import scipy.sparse as sp
 from numpy.typing import ArrayLike, NDArray
 
-from lpirl_teach.irl.finite import IRLResult, LPSolveError, irl_margins, lp_irl, margin_matrices
+from lpirl_teach.irl.finite import (
+    IRLResult,
+    LPSolveError,
+    _min_other_margins,
+    irl_margins,
+    lp_irl,
+    margin_matrices,
+)
 from lpirl_teach.mdp import FiniteMDP, check_nonnegative, validate_policy, validate_reward
 from lpirl_teach.planning import PlanningResult, policy_iteration
 from lpirl_teach.rollouts import Trajectories, sample_stochastic_trajectories, sample_trajectories
@@ -710,8 +717,7 @@ def denoise_reward(reward: ArrayLike, r_max: float = 1.0) -> NDArray[np.float64]
 
 def _objective(margins, policy, reward, l1_penalty, states=None) -> float:
     """sum over ``states`` (all by default) of min_{a != pi(s)} margin - lambda ||R||_1."""
-    masked = np.where(np.arange(margins.shape[0])[:, None] != policy[None, :], margins, np.inf)
-    smallest = masked.min(axis=0)
+    smallest = _min_other_margins(margins, policy)
     if states is not None:
         smallest = smallest[states]
     return float(smallest.sum() - l1_penalty * np.abs(reward).sum())

@@ -38,7 +38,7 @@ from scipy.optimize import linprog
 
 from lpirl_teach.envs.gridworld import GridWorld
 from lpirl_teach.grading.core import Assignment, Question, Verdict, as_array, register
-from lpirl_teach.irl.finite import irl_margins, lp_irl, margin_matrices, objective_value
+from lpirl_teach.irl.finite import _other_action_mask, irl_margins, lp_irl, margin_matrices, objective_value
 from lpirl_teach.mdp import FiniteMDP, random_mdp
 from lpirl_teach.planning import policy_evaluation, policy_iteration, q_values
 
@@ -297,10 +297,6 @@ def _spans_box(R: np.ndarray, r_max: float) -> bool:
     return abs(R.min()) <= 1e-6 * (1 + r_max) and abs(R.max() - r_max) <= 1e-6 * (1 + r_max)
 
 
-def _constrained(policy: np.ndarray, A: int) -> np.ndarray:
-    return np.arange(A)[:, None] != policy[None, :]
-
-
 def _solves_wrong_inverse_lp(R: np.ndarray, ref: "_LPCase", mask: np.ndarray) -> bool:
     """Whether R is feasible and optimal for one of the erratum's LPs."""
     for G_wrong in _wrong_inverse_matrices(ref.P, ref.policy, ref.gamma):
@@ -331,7 +327,7 @@ def judge_solve_lp_irl(case: dict[str, Any], output: Any) -> Verdict:
         return bad
     ref = _LPCase.of(case)
     r_max, l1 = ref.r_max, ref.l1
-    mask = _constrained(policy, A)
+    mask = _other_action_mask(policy, A)
 
     if np.max(np.abs(R)) > r_max + MARGIN_TOL * (1 + r_max):
         return Verdict.fail(
@@ -449,7 +445,7 @@ def judge_margin_matrices(case: dict[str, Any], output: Any) -> Verdict:
     if close(-G_ref):
         return Verdict.fail("sign", "G has the wrong sign: it is P_pi - P_a, not P_a - P_pi.")
     for G_wrong in _wrong_inverse_matrices(P, policy, gamma):
-        G_wrong = np.where(_constrained(policy, A)[:, :, None], G_wrong, 0.0)
+        G_wrong = np.where(_other_action_mask(policy, A)[:, :, None], G_wrong, 0.0)
         if close(G_wrong):
             return Verdict.fail(
                 "wrong_inverse",

@@ -45,6 +45,7 @@ from lpirl_teach.mdp import (
     FiniteMDP,
     as_mdp,
     check_nonnegative,
+    validate_policy,
     validate_reward,
 )
 from lpirl_teach.planning import policy_evaluation
@@ -133,6 +134,11 @@ def _other_action_mask(policy: NDArray[np.int_], n_actions: int) -> NDArray[np.b
     return np.arange(n_actions)[:, None] != policy[None, :]
 
 
+def _min_other_margins(margins: NDArray[np.float64], policy: NDArray[np.int_]) -> NDArray[np.float64]:
+    """min over a != pi(s) of ``margins[a, s]``, shape (S,): the terms of eq. (margin-objective)."""
+    return np.where(_other_action_mask(policy, margins.shape[0]), margins, np.inf).min(axis=0)
+
+
 def margin_matrices(P, policy: ArrayLike, gamma: float | None = None) -> NDArray[np.float64]:
     """G[a] = (P_pi - P_a)(I - gamma P_pi)^{-1}, with its rows where a = pi(s) set to zero.
 
@@ -213,10 +219,21 @@ def objective_value(
 
     >>> objective_value(np.array([[0.0, 2.0], [1.0, 0.0]]), [0, 1], [0.5, -0.5], 1.0)
     2.0
+    >>> objective_value(np.array([[0.0, 2.0], [1.0, 0.0]]), [0, 1, 1], [0.5, -0.5], 1.0)
+    Traceback (most recent call last):
+    ...
+    ValueError: policy must have shape (2,) (one action per state), got shape (3,)
     """
-    policy = np.asarray(policy)
-    masked = np.where(_other_action_mask(policy, margins.shape[0]), margins, np.inf)
-    return float(masked.min(axis=0).sum() - l1_penalty * np.abs(np.asarray(reward)).sum())
+    margins = np.asarray(margins, dtype=np.float64)
+    if margins.ndim != 2 or margins.shape[0] < 2:
+        raise ValueError(
+            f"margins must have shape (A, S) with A >= 2 actions, got shape {margins.shape}"
+        )
+    n_actions, n_states = margins.shape
+    policy = validate_policy(policy, n_states, n_actions)
+    reward = validate_reward(reward, n_states, "reward")
+    l1_penalty = check_nonnegative("l1_penalty", l1_penalty)
+    return float(_min_other_margins(margins, policy).sum() - l1_penalty * np.abs(reward).sum())
 
 
 def finite_lp_problem(
@@ -415,12 +432,11 @@ def lp_irl(
     # The solver works to ~1e-9; never let that push R outside the box it was asked for.
     reward = np.clip(reward, -r_max, r_max)
     margins = irl_margins(mdp, policy, reward)
-    masked = np.where(_other_action_mask(policy, mdp.n_actions), margins, np.inf)
     return IRLResult(
         reward=reward,
         objective=objective_value(margins, policy, reward, l1_penalty),
         margins=margins,
-        min_margins=masked.min(axis=0),
+        min_margins=_min_other_margins(margins, policy),
         status=status,
         method=method,
         l1_penalty=l1_penalty,

@@ -29,7 +29,7 @@ from numbers import Integral
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from lpirl_teach.irl.finite import LPSolveError, _other_action_mask, _prepare, irl_margins
+from lpirl_teach.irl.finite import LPSolveError, _min_other_margins, _other_action_mask, _prepare, irl_margins
 
 __all__ = ["ErratumResult", "erratum_lp_irl", "erratum_margin_matrices"]
 
@@ -203,13 +203,12 @@ def erratum_lp_irl(
     reward = np.clip(solution.x[:S], -r_max, r_max)
     believed = G @ reward
     margins = irl_margins(mdp, policy, reward)
-    masked = np.where(constrained, margins, np.inf)
     return ErratumResult(
         reward=reward,
         objective=float(-solution.fun),
         believed_margins=believed,
         margins=margins,
-        min_margins=masked.min(axis=0),
+        min_margins=_min_other_margins(margins, policy),
         action=b,
         status=str(solution.message),
         l1_penalty=l1_penalty,
