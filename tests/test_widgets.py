@@ -403,3 +403,13 @@ def test_reward_explorer_reuses_lp_answers_across_formulations(monkeypatch):
     assert explorer.result.result.objective == fresh.result.result.objective
     assert explorer.update(l1_penalty=2.0)
     assert calls[-2:] == ["sparse", "dense"]  # a new lambda is solved
+
+
+@pytest.mark.parametrize("n, goal_col, expected", [(5, 4, 4), (1, 0, 0)])
+def test_planning_summary_counts_tied_states_besides_the_goal(n, goal_col, expected):
+    # 5 x 5: the 4 tied states of the converged policy; 1 x 1: the goal is the only state.
+    explorer = PlanningExplorer(n=n, goal_col=goal_col)
+    tied = optimal_actions(explorer.result.world.mdp, explorer.result.values, tol=1e-6).sum(axis=1) > 1
+    tied[explorer.result.world.goal_state] = False
+    assert int(tied.sum()) == expected
+    assert explorer.summary().endswith(f"(besides the goal): {expected}")

@@ -152,12 +152,14 @@ class PlanningExplorer(Explorer):
 
     def summary(self) -> str:
         s = self.result
-        n_tied = int((s.tied.sum(axis=1) > 1).sum()) - (1 if s.world.mdp.n_states > 1 else 0)
+        tied_states = s.tied.sum(axis=1) > 1
+        tied_states[s.world.goal_state] = False
+        n_tied = int(tied_states.sum())
         return (
             f"{s.world.n} x {s.world.n} grid, noise {s.world.noise:g}, gamma {s.world.gamma:g}, goal {s.world.goal}\n"
             f"value iteration: step {s.step} of {s.n_steps}; "
             f"V at the start cell = {np.round(s.values[s.world.start_state], 4) + 0.0}\n"
-            f"states with tied greedy actions (besides the goal): {max(n_tied, 0)}"
+            f"states with tied greedy actions (besides the goal): {n_tied}"
         )
 
     def _controls(self, widgets) -> dict[str, Any]:
