@@ -33,7 +33,7 @@ import numpy as np
 import scipy.sparse as sp
 from numpy.typing import NDArray
 
-from lpirl_teach.mdp import FiniteMDP, check_gamma
+from lpirl_teach.mdp import FiniteMDP, check_gamma, validate_policy
 
 __all__ = ["Action", "GridWorld", "NOISE_MODES"]
 
@@ -163,8 +163,23 @@ class GridWorld:
         return divmod(int(s), self.n)
 
     def grid(self, values: NDArray) -> NDArray:
-        """Reshape a per-state array of shape (S,) to the (n, n) picture of the grid."""
-        return np.asarray(values).reshape(self.n, self.n)
+        """Reshape a per-state array of shape (S,) to the (n, n) picture of the grid.
+
+        >>> GridWorld(n=2).grid([0, 1, 2, 3])
+        array([[0, 1],
+               [2, 3]])
+        >>> GridWorld(n=2).grid([0, 1, 2])
+        Traceback (most recent call last):
+        ...
+        ValueError: values must have shape (4,) (one value per state of the 2 x 2 grid), got shape (3,)
+        """
+        arr = np.asarray(values)
+        if arr.shape != (self.n_states,):
+            raise ValueError(
+                f"values must have shape ({self.n_states},) (one value per state of the "
+                f"{self.n} x {self.n} grid), got shape {arr.shape}"
+            )
+        return arr.reshape(self.n, self.n)
 
     @property
     def goal_state(self) -> int:
@@ -242,8 +257,17 @@ class GridWorld:
         return FiniteMDP(P, R=self.reward, gamma=self.gamma, initial=initial)
 
     def format_policy(self, policy: Iterable[int]) -> str:
-        """The policy as rows of arrows (``^ > v <``), the goal marked ``G``, walls ``#``."""
-        policy = np.asarray(list(policy))
+        """The policy as rows of arrows (``^ > v <``), the goal marked ``G``, walls ``#``.
+
+        >>> print(GridWorld(n=2).format_policy([1, 0, 0, 0]))
+        > G
+        ^ ^
+        >>> GridWorld(n=2).format_policy([1, 0, 0])
+        Traceback (most recent call last):
+        ...
+        ValueError: policy must have shape (4,) (one action per state), got shape (3,)
+        """
+        policy = validate_policy(np.asarray(list(policy)), self.n_states, len(Action))
         lines = []
         for r in range(self.n):
             cells = []
