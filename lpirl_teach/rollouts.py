@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from lpirl_teach.mdp import FiniteMDP
+from lpirl_teach.mdp import FiniteMDP, check_gamma
 
 __all__ = [
     "Trajectories",
@@ -59,6 +59,18 @@ def _sample_rows(probabilities: NDArray[np.float64], rng: np.random.Generator) -
     cdf = np.cumsum(probabilities, axis=1)
     u = rng.random((probabilities.shape[0], 1)) * cdf[:, -1:]
     return np.minimum((cdf < u).sum(axis=1), probabilities.shape[1] - 1)
+
+
+def _next_states(
+    mdp: FiniteMDP, states: NDArray[np.int_], actions: NDArray[np.int_], rng: np.random.Generator
+) -> NDArray[np.int_]:
+    """s_{t+1} ~ P_{a_t}(s_t, .) for every trajectory at once (rows gathered per action)."""
+    rows = np.empty((states.shape[0], mdp.n_states))
+    for action in np.unique(actions):
+        pick = actions == action
+        block = mdp.P[action][states[pick]]
+        rows[pick] = block.toarray() if hasattr(block, "toarray") else block
+    return _sample_rows(rows, rng)
 
 
 def sample_trajectories(
@@ -118,13 +130,7 @@ def sample_trajectories(
     for t in range(horizon):
         a = policy[states[:, t]]
         actions[:, t] = a
-        rows = np.empty((n_trajectories, S))
-        for action in np.unique(a):
-            pick = a == action
-            P_a = mdp.P[action]
-            block = P_a[states[pick, t]]
-            rows[pick] = block.toarray() if hasattr(block, "toarray") else block
-        states[:, t + 1] = _sample_rows(rows, rng)
+        states[:, t + 1] = _next_states(mdp, states[:, t], a, rng)
     return Trajectories(states=states, actions=actions)
 
 
@@ -184,19 +190,13 @@ def sample_stochastic_trajectories(
     # A zero-step rollout draws s_0 with the same start handling (and checks) as the
     # deterministic sampler, so the two never disagree on what ``start`` means.
     first = sample_trajectories(mdp, np.zeros(mdp.n_states, dtype=np.int_), n_trajectories, 0, seed=rng, start=start)
-    S = mdp.n_states
     states = np.empty((n_trajectories, horizon + 1), dtype=np.int_)
     actions = np.empty((n_trajectories, horizon), dtype=np.int_)
     states[:, 0] = first.states[:, 0]
     for t in range(horizon):
         a = _sample_rows(probs[states[:, t]], rng)
         actions[:, t] = a
-        rows = np.empty((n_trajectories, S))
-        for action in np.unique(a):
-            pick = a == action
-            block = mdp.P[action][states[pick, t]]
-            rows[pick] = block.toarray() if hasattr(block, "toarray") else block
-        states[:, t + 1] = _sample_rows(rows, rng)
+        states[:, t + 1] = _next_states(mdp, states[:, t], a, rng)
     return Trajectories(states=states, actions=actions)
 
 
@@ -255,8 +255,6 @@ def monte_carlo_feature_sums(
     array([[1.75],
            [1.75]])
     """
-    from lpirl_teach.mdp import check_gamma
-
     for name, value in (("n_trajectories", n_trajectories), ("horizon", horizon)):
         if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
             raise ValueError(f"{name} must be an integer >= 1, got {value!r}")
