@@ -61,6 +61,12 @@ def _sample_rows(probabilities: NDArray[np.float64], rng: np.random.Generator) -
     return np.minimum((cdf < u).sum(axis=1), probabilities.shape[1] - 1)
 
 
+def _check_counts(n_trajectories: object, horizon: object, *, min_horizon: int) -> None:
+    for name, value, low in (("n_trajectories", n_trajectories, 1), ("horizon", horizon, min_horizon)):
+        if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < low:
+            raise ValueError(f"{name} must be an integer >= {low}, got {value!r}")
+
+
 def _next_states(
     mdp: FiniteMDP, states: NDArray[np.int_], actions: NDArray[np.int_], rng: np.random.Generator
 ) -> NDArray[np.int_]:
@@ -110,9 +116,7 @@ def sample_trajectories(
            [0, 1, 0, 1]])
     """
     policy = mdp.check_policy(policy)
-    for name, value, low in (("n_trajectories", n_trajectories, 1), ("horizon", horizon, 0)):
-        if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < low:
-            raise ValueError(f"{name} must be an integer >= {low}, got {value!r}")
+    _check_counts(n_trajectories, horizon, min_horizon=0)
     rng = np.random.default_rng(seed)
     S = mdp.n_states
     if start is None:
@@ -178,14 +182,22 @@ def sample_stochastic_trajectories(
     >>> mdp = FiniteMDP([np.eye(2), [[0.0, 1.0], [1.0, 0.0]]], gamma=0.9)   # stay / switch
     >>> sample_stochastic_trajectories(mdp, [[0.0, 1.0], [1.0, 0.0]], 1, 3, start=0).states
     array([[0, 1, 1, 1]])
+    >>> sample_stochastic_trajectories(mdp, [[0.0, 1.0], [1.0, 0.0]], 1, -1)
+    Traceback (most recent call last):
+    ...
+    ValueError: horizon must be an integer >= 0, got -1
     """
     probs = np.asarray(probabilities, dtype=np.float64)
     if probs.shape != (mdp.n_states, mdp.n_actions):
         raise ValueError(
             f"probabilities must have shape ({mdp.n_states}, {mdp.n_actions}), got shape {probs.shape}"
         )
+    if not np.all(np.isfinite(probs)):
+        s, a = np.argwhere(~np.isfinite(probs))[0]
+        raise ValueError(f"probabilities[{s}, {a}] is NaN or inf")
     if np.any(probs < 0) or np.any(np.abs(probs.sum(axis=1) - 1.0) > 1e-8):
         raise ValueError("probabilities must be non-negative with rows summing to 1")
+    _check_counts(n_trajectories, horizon, min_horizon=0)
     rng = np.random.default_rng(seed)
     # A zero-step rollout draws s_0 with the same start handling (and checks) as the
     # deterministic sampler, so the two never disagree on what ``start`` means.
@@ -255,9 +267,7 @@ def monte_carlo_feature_sums(
     array([[1.75],
            [1.75]])
     """
-    for name, value in (("n_trajectories", n_trajectories), ("horizon", horizon)):
-        if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
-            raise ValueError(f"{name} must be an integer >= 1, got {value!r}")
+    _check_counts(n_trajectories, horizon, min_horizon=1)
     g = check_gamma(simulator.gamma if gamma is None else gamma)
     rng = np.random.default_rng(seed)
     s = simulator.sample_states(n_trajectories, rng) if starts is None else np.asarray(starts, dtype=np.float64)
