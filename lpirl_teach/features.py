@@ -151,6 +151,10 @@ class RBFBasis:
     (26, 0.068)
     >>> basis([[-1.2, 0.0], [0.5, 0.07]]).shape    # (position, velocity) states
     (2, 26)
+    >>> RBFBasis.grid_1d(-1.2, 0.5, 26, dims=(1,))([-1.2, 0.5])   # 1-D states: no coordinate 1
+    Traceback (most recent call last):
+    ...
+    ValueError: the basis reads coordinates dims=(1,) but the states have 1 coordinate(s) (shape (2, 1))
     """
 
     centers: NDArray[np.float64]
@@ -164,6 +168,8 @@ class RBFBasis:
         object.__setattr__(self, "width", _check_width(self.width))
         if self.dims is not None:
             dims = tuple(int(i) for i in self.dims)
+            if any(i < 0 for i in dims):
+                raise ValueError(f"dims must be coordinate indices >= 0, got {self.dims!r}")
             if len(dims) != c.shape[1]:
                 raise ValueError(
                     f"dims={self.dims!r} selects {len(dims)} coordinates but the centres have "
@@ -205,7 +211,13 @@ class RBFBasis:
         """phi(states), shape (n, d); ``states`` of shape (n,) or (n, k)."""
         x = np.asarray(states, dtype=np.float64)
         if self.dims is not None:
-            x = _as_points("states", x)[:, list(self.dims)]
+            x = _as_points("states", x)
+            if max(self.dims) >= x.shape[1]:
+                raise ValueError(
+                    f"the basis reads coordinates dims={self.dims} but the states have "
+                    f"{x.shape[1]} coordinate(s) (shape {x.shape})"
+                )
+            x = x[:, list(self.dims)]
         return gaussian_rbf(x, self.centers, self.width)
 
     def reward(self, theta: ArrayLike, states: ArrayLike) -> NDArray[np.float64]:
