@@ -491,6 +491,15 @@ def mountain_car_irl(
     >>> fit = mountain_car_irl(n_samples=300, n_grid=40, n_basis=10, seed=0)
     >>> fit.theta.shape, bool(np.all(np.abs(fit.theta) <= 1))
     ((10,), True)
+
+    As in the paper (section 4.2), the recovered reward of the "goal" task is highest at the
+    goal end of the track, and the expert's action wins at most sampled states:
+
+    >>> x = np.linspace(-1.2, 0.5, 18)
+    >>> float(x[np.argmax(fit.reward(np.column_stack([x, np.zeros_like(x)])))])
+    0.5
+    >>> fit.lp.fraction_satisfied > 0.8
+    True
     """
     from lpirl_teach.envs.mountain_car import MountainCar, valley_reward
     from lpirl_teach.features import RBFBasis
