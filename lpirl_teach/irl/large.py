@@ -38,7 +38,7 @@ import scipy.sparse as sp
 from numpy.typing import ArrayLike, NDArray
 from scipy.optimize import linprog
 
-from lpirl_teach.irl.finite import LPSolveError
+from lpirl_teach.irl.finite import LPSolveError, _min_other_margins, _other_action_mask
 from lpirl_teach.mdp import validate_policy
 
 __all__ = [
@@ -287,15 +287,14 @@ def lp_irl_large(
     slope = check_penalty_slope(penalty_slope)
     # Row (s, a) for every a != pi(s): its coefficients E[V_.|s,pi(s)] - E[V_.|s,a].
     expert = ev[np.arange(n), pol]                       # (n, d)
-    other = np.ones((n, A), dtype=bool)
-    other[np.arange(n), pol] = False
+    other = _other_action_mask(pol, A).T                 # (n, A): a != pi(s)
     s_idx, a_idx = np.nonzero(other)
     D = expert[s_idx] - ev[s_idx, a_idx]
     theta, objective, status, elapsed = solve_penalised_lp(D, s_idx, penalty_slope=slope, n_groups=n)
     V_next = ev @ theta                                  # (n, A)
     margins = V_next[np.arange(n), pol][:, None] - V_next
     margins[~other] = 0.0
-    min_margins = np.where(other, margins, np.inf).min(axis=1)
+    min_margins = _min_other_margins(margins.T, pol)
     return LargeIRLResult(
         theta=theta,
         objective=objective,
