@@ -235,6 +235,14 @@ def irl_from_trajectories(
     >>> bool(np.all(np.abs(run.theta) <= 1))
     True
 
+    As in the paper's Figure 5, the fitted reward's policy is far better than the random start
+    (the disagreement falls from about 0.75; the true value rises towards the optimum):
+
+    >>> bool(run.disagreements[-1] < 0.5 * run.random_disagreement)
+    True
+    >>> bool(run.random_value < run.true_values[-1] <= run.optimal_value + 1e-9)
+    True
+
     ``on_iteration`` sees the history grow, one iteration per call:
 
     >>> seen = []
