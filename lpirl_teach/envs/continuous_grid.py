@@ -30,7 +30,7 @@ import scipy.sparse as sp
 from numpy.typing import ArrayLike, NDArray
 
 from lpirl_teach.envs.gridworld import Action
-from lpirl_teach.mdp import FiniteMDP, check_gamma, check_nonnegative
+from lpirl_teach.mdp import FiniteMDP, check_gamma, check_nonnegative, validate_policy
 
 __all__ = ["ContinuousGridModel", "ContinuousGridWorld", "MOVES"]
 
@@ -45,7 +45,7 @@ class ContinuousGridWorld:
 
     Parameters
     ----------
-    step : float
+    step_size : float
         The length of an intended move (the paper: 0.2).
     noise : float
         Half-width of the uniform noise added to each coordinate (0.1 here; not in the paper).
@@ -214,8 +214,15 @@ class ContinuousGridModel:
         return FiniteMDP(self._transitions, R=R, gamma=self.world.gamma)
 
     def policy_function(self, policy: ArrayLike):
-        """The continuous-state policy s -> policy[cell_of(s)] of a cell policy of shape (S,)."""
-        pol = np.asarray(policy)
-        if pol.shape != (self.n_states,):
-            raise ValueError(f"policy must have shape ({self.n_states},) (one action per cell), got {pol.shape}")
+        """The continuous-state policy s -> policy[cell_of(s)] of a cell policy of shape (S,).
+
+        >>> model = ContinuousGridWorld().discretise(2)
+        >>> model.policy_function([0, 1, 2, 3])(np.array([[0.9, 0.1], [0.1, 0.9]]))
+        array([2, 1])
+        >>> model.policy_function([0, 1, 2, 4])
+        Traceback (most recent call last):
+        ...
+        ValueError: policy[3] = 4 is not an action: actions are 0..3
+        """
+        pol = validate_policy(policy, self.n_states, self.world.n_actions)
         return lambda states: pol[self.cell_of(states)]
