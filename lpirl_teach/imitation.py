@@ -39,7 +39,7 @@ from lpirl_teach.irl.finite import (
     margin_matrices,
 )
 from lpirl_teach.mdp import FiniteMDP, check_nonnegative, validate_policy, validate_reward
-from lpirl_teach.planning import PlanningResult, policy_iteration
+from lpirl_teach.planning import PlanningResult, _solve_bellman, policy_iteration
 from lpirl_teach.rollouts import Trajectories, sample_stochastic_trajectories, sample_trajectories
 
 __all__ = [
@@ -125,13 +125,7 @@ def policy_value(mdp: FiniteMDP, policy: ArrayLike, R: ArrayLike | None = None) 
     """
     R = mdp.R if R is None else validate_reward(R, mdp.n_states)
     probs = policy_matrix(policy, mdp.n_states, mdp.n_actions)
-    P_pi = _stochastic_P_pi(mdp, probs)
-    if sp.issparse(P_pi):
-        import scipy.sparse.linalg as spla
-
-        A = sp.identity(mdp.n_states, format="csc") - mdp.gamma * sp.csc_matrix(P_pi)
-        return np.asarray(spla.spsolve(A, R), dtype=np.float64)
-    return np.linalg.solve(np.eye(mdp.n_states) - mdp.gamma * P_pi, R)
+    return _solve_bellman(mdp, _stochastic_P_pi(mdp, probs), R)
 
 
 def expected_return(mdp: FiniteMDP, policy: ArrayLike, R: ArrayLike | None = None) -> float:
