@@ -505,8 +505,11 @@ def _fit(learner: str, states, actions, n_states, n_actions, features, smoothing
     if learner == "tabular":
         return behaviour_cloning(states, actions, n_states, n_actions, smoothing=smoothing, unseen=unseen)
     if learner == "features":
-        if features is None:
-            raise ValueError("learner='features' needs features of shape (S, d)")
+        if features is None or np.ndim(features) != 2 or np.shape(features)[0] != n_states:
+            raise ValueError(
+                f"learner='features' needs features of shape ({n_states}, d) (phi(s) for every "
+                f"state of the MDP), got {None if features is None else np.shape(features)}"
+            )
         return behaviour_cloning_features(features, states, actions, n_actions, l2=l2)
     raise ValueError(f"learner must be 'tabular' or 'features', got {learner!r}")
 
@@ -574,6 +577,10 @@ def dagger(
     >>> result = dagger(world.mdp, expert, n_iterations=2, horizon=4, seed=0)
     >>> [(h.iteration, h.n_new_labels, h.n_labels) for h in result.history]
     [(0, 4, 4), (1, 4, 8), (2, 4, 12)]
+    >>> dagger(world.mdp, expert, learner="features", features=grid_features(GridWorld(n=4)))
+    Traceback (most recent call last):
+    ...
+    ValueError: learner='features' needs features of shape (9, d) (phi(s) for every state of the MDP), got (16, 8)
     """
     expert = mdp.check_policy(expert_policy)
     if not 0.0 <= float(beta) <= 1.0:
