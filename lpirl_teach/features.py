@@ -18,10 +18,12 @@ or ``(d, k)``; features are always ``(n, d)``, one row per state.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from numbers import Integral, Real
+from numbers import Real
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
+
+from lpirl_teach.mdp import check_count
 
 __all__ = ["RBFBasis", "gaussian_rbf", "rbf_centers_1d", "rbf_centers_2d"]
 
@@ -92,19 +94,13 @@ def gaussian_rbf(x: ArrayLike, centers: ArrayLike, width: float) -> NDArray[np.f
     return np.exp(-np.maximum(sq, 0.0) / (2.0 * w * w))
 
 
-def _check_count(name: str, value: object, low: int = 1) -> int:
-    if isinstance(value, bool) or not isinstance(value, Integral) or int(value) < low:
-        raise ValueError(f"{name} must be an integer >= {low}, got {value!r}")
-    return int(value)
-
-
 def rbf_centers_1d(low: float, high: float, n_centers: int) -> NDArray[np.float64]:
     """``n_centers`` evenly spaced centres on [low, high], the end points included; shape (d,).
 
     >>> rbf_centers_1d(0.0, 1.0, 3)
     array([0. , 0.5, 1. ])
     """
-    n = _check_count("n_centers", n_centers)
+    n = check_count("n_centers", n_centers)
     if not float(high) > float(low):
         raise ValueError(f"high must be greater than low, got low={low!r}, high={high!r}")
     return np.linspace(float(low), float(high), n)

@@ -38,7 +38,7 @@ from lpirl_teach.irl.finite import (
     lp_irl,
     margin_matrices,
 )
-from lpirl_teach.mdp import FiniteMDP, check_nonnegative, validate_policy, validate_reward
+from lpirl_teach.mdp import FiniteMDP, check_count, check_nonnegative, validate_policy, validate_reward
 from lpirl_teach.planning import PlanningResult, _solve_bellman, policy_iteration
 from lpirl_teach.rollouts import Trajectories, sample_stochastic_trajectories, sample_trajectories
 
@@ -587,8 +587,7 @@ def dagger(
         raise ValueError(f"beta must be a probability in [0, 1], got {beta!r}")
     for name, value, low in (("n_iterations", n_iterations, 0), ("n_initial", n_initial, 1),
                              ("n_trajectories", n_trajectories, 1), ("horizon", horizon, 1)):
-        if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < low:
-            raise ValueError(f"{name} must be an integer >= {low}, got {value!r}")
+        check_count(name, value, low)
     rng = np.random.default_rng(seed)
     S, A = mdp.n_states, mdp.n_actions
     if demonstrations is None:

@@ -26,6 +26,7 @@ __all__ = [
     "FiniteMDP",
     "Transitions",
     "as_mdp",
+    "check_count",
     "check_gamma",
     "check_nonnegative",
     "policy_transition_matrix",
@@ -75,6 +76,23 @@ def check_nonnegative(name: str, value: object) -> float:
     if not np.isfinite(v) or v < 0:
         raise ValueError(f"{name} must be a finite number >= 0, got {value!r}")
     return v
+
+
+def check_count(name: str, value: object, low: int = 1) -> int:
+    """Return ``value`` as an int after checking that it is an integer >= ``low``.
+
+    For counts such as a number of states, trajectories or iterations, or a horizon.
+
+    >>> check_count("horizon", 0, low=0)
+    0
+    >>> check_count("n_trajectories", 2.0)
+    Traceback (most recent call last):
+    ...
+    ValueError: n_trajectories must be an integer >= 1, got 2.0
+    """
+    if isinstance(value, bool) or not isinstance(value, Integral) or value < low:
+        raise ValueError(f"{name} must be an integer >= {low}, got {value!r}")
+    return int(value)
 
 
 def _validate_transitions(P: object) -> tuple[Transitions, int, int]:
@@ -370,9 +388,8 @@ def random_mdp(
     >>> mdp.P.shape, bool(np.allclose(mdp.P.sum(axis=2), 1.0))
     ((3, 4, 4), True)
     """
-    for name, value in (("n_states", n_states), ("n_actions", n_actions)):
-        if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
-            raise ValueError(f"{name} must be an integer >= 1, got {value!r}")
+    check_count("n_states", n_states)
+    check_count("n_actions", n_actions)
     if not 0.0 < float(density) <= 1.0:
         raise ValueError(f"density must be in (0, 1], got {density!r}")
     rng = np.random.default_rng(seed)

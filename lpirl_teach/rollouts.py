@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from lpirl_teach.mdp import FiniteMDP, check_gamma
+from lpirl_teach.mdp import FiniteMDP, check_count, check_gamma
 
 __all__ = [
     "Trajectories",
@@ -62,9 +62,8 @@ def _sample_rows(probabilities: NDArray[np.float64], rng: np.random.Generator) -
 
 
 def _check_counts(n_trajectories: object, horizon: object, *, min_horizon: int) -> None:
-    for name, value, low in (("n_trajectories", n_trajectories, 1), ("horizon", horizon, min_horizon)):
-        if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < low:
-            raise ValueError(f"{name} must be an integer >= {low}, got {value!r}")
+    check_count("n_trajectories", n_trajectories)
+    check_count("horizon", horizon, min_horizon)
 
 
 def _next_states(

@@ -41,7 +41,7 @@ from lpirl_teach.imitation import (
     policy_matrix,
 )
 from lpirl_teach.irl.finite import lp_irl
-from lpirl_teach.mdp import check_nonnegative
+from lpirl_teach.mdp import check_count, check_nonnegative
 from lpirl_teach.planning import optimal_actions, policy_iteration
 from lpirl_teach.rollouts import Trajectories, sample_trajectories
 
@@ -63,12 +63,6 @@ def _open_states(world: GridWorld) -> NDArray[np.int_]:
     """The states that are not wall cells: the only ones a policy can be judged on."""
     walls = {world.state(*w) for w in world.walls}
     return np.array([s for s in range(world.n_states) if s not in walls], dtype=np.int_)
-
-
-def _check_count(name: str, value: object, low: int = 1) -> int:
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < low:
-        raise ValueError(f"{name} must be an integer >= {low}, got {value!r}")
-    return int(value)
 
 
 @dataclass(frozen=True)
@@ -158,8 +152,8 @@ def compare_methods(
     >>> all(c.returns[m] <= c.returns["expert"] + 1e-9 for m in METHODS)   # nobody beats the optimum
     True
     """
-    m = _check_count("n_demonstrations", n_demonstrations)
-    horizon = _check_count("horizon", horizon)
+    m = check_count("n_demonstrations", n_demonstrations)
+    horizon = check_count("horizon", horizon)
     l1_penalty = check_nonnegative("l1_penalty", l1_penalty)
     mdp = world.mdp
     S, A = mdp.n_states, mdp.n_actions
@@ -244,7 +238,7 @@ def demonstration_sweep(
     >>> sweep.returns.shape
     (5, 2, 2)
     """
-    n_values = np.array([_check_count("n_demonstrations", m) for m in n_demonstrations], dtype=np.int_)
+    n_values = np.array([check_count("n_demonstrations", m) for m in n_demonstrations], dtype=np.int_)
     seeds = np.asarray(seeds, dtype=np.int_)
     returns = np.empty((len(METHODS), n_values.size, seeds.size))
     fractions = np.empty_like(returns)
@@ -372,7 +366,7 @@ def transfer_experiment(
     mdp, new_mdp = world.mdp, changed_world.mdp
     S, A = mdp.n_states, mdp.n_actions
     if comparison is None:
-        m = _check_count("n_demonstrations", n_demonstrations)
+        m = check_count("n_demonstrations", n_demonstrations)
         comparison = compare_methods(world, m, seed=seed, horizon=horizon)
     elif comparison.policies["expert"].shape != (S, A):
         raise ValueError(

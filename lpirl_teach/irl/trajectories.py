@@ -34,6 +34,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from lpirl_teach.irl.large import check_penalty_slope, solve_penalised_lp
+from lpirl_teach.mdp import check_count
 from lpirl_teach.planning import optimal_actions, policy_evaluation, policy_iteration
 from lpirl_teach.rollouts import monte_carlo_feature_sums
 
@@ -256,8 +257,7 @@ def irl_from_trajectories(
     """
     from tqdm import tqdm
 
-    if isinstance(n_iterations, bool) or not isinstance(n_iterations, (int, np.integer)) or n_iterations < 1:
-        raise ValueError(f"n_iterations must be an integer >= 1, got {n_iterations!r}")
+    check_count("n_iterations", n_iterations)
     if on_iteration is not None and not callable(on_iteration):
         raise TypeError(f"on_iteration must be a callable taking a TrajectoryIRLResult, or None, got {on_iteration!r}")
     slope = check_penalty_slope(penalty_slope)
