@@ -23,14 +23,14 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from functools import cached_property
-from numbers import Integral, Real
+from numbers import Real
 
 import numpy as np
 import scipy.sparse as sp
 from numpy.typing import ArrayLike, NDArray
 
 from lpirl_teach.envs.gridworld import Action
-from lpirl_teach.mdp import FiniteMDP, check_gamma, check_nonnegative, validate_policy
+from lpirl_teach.mdp import FiniteMDP, check_count, check_gamma, check_nonnegative, validate_policy
 
 __all__ = ["ContinuousGridModel", "ContinuousGridWorld", "MOVES"]
 
@@ -133,8 +133,7 @@ class ContinuousGridModel:
     n: int = 50
 
     def __post_init__(self) -> None:
-        if isinstance(self.n, bool) or not isinstance(self.n, Integral) or self.n < 2:
-            raise ValueError(f"n must be an integer >= 2, got {self.n!r}")
+        check_count("n", self.n, 2)
 
     @property
     def n_states(self) -> int:

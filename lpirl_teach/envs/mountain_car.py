@@ -25,13 +25,12 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from functools import cached_property
-from numbers import Integral
 
 import numpy as np
 import scipy.sparse as sp
 from numpy.typing import ArrayLike, NDArray
 
-from lpirl_teach.mdp import FiniteMDP, check_gamma
+from lpirl_teach.mdp import FiniteMDP, check_count, check_gamma
 
 __all__ = ["MountainCar", "MountainCarGrid", "goal_reward", "valley_reward"]
 
@@ -142,9 +141,7 @@ class MountainCarGrid:
 
     def __post_init__(self) -> None:
         for name in ("n_position", "n_velocity"):
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, Integral) or value < 2:
-                raise ValueError(f"{name} must be an integer >= 2, got {value!r}")
+            check_count(name, getattr(self, name), 2)
 
     @cached_property
     def positions(self) -> NDArray[np.float64]:

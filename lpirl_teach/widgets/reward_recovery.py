@@ -24,7 +24,6 @@ from numpy.typing import NDArray
 from lpirl_teach.widgets._core import (
     Explorer,
     check_int_range,
-    clear_data,
     grid_world_from,
     layout_key,
     update_heat_map,
