@@ -237,6 +237,11 @@ def demonstration_sweep(
     >>> sweep = demonstration_sweep(GridWorld(n=3), (1, 5), seeds=(0, 1))
     >>> sweep.returns.shape
     (5, 2, 2)
+    >>> bool(np.all(sweep.returns <= sweep.optimal_return + 1e-9))   # nobody beats the optimum
+    True
+    >>> table = sweep.methods.index("BC (table)")        # more data, more states copied right
+    >>> bool(sweep.optimal_fractions[table, 1].mean() > sweep.optimal_fractions[table, 0].mean())
+    True
     """
     n_values = np.array([check_count("n_demonstrations", m) for m in n_demonstrations], dtype=np.int_)
     seeds = np.asarray(seeds, dtype=np.int_)
