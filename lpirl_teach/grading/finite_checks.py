@@ -39,7 +39,7 @@ from scipy.optimize import linprog
 from lpirl_teach.envs.gridworld import GridWorld
 from lpirl_teach.grading.core import Assignment, Question, Verdict, as_array, register
 from lpirl_teach.irl.finite import _other_action_mask, irl_margins, lp_irl, margin_matrices, objective_value
-from lpirl_teach.mdp import FiniteMDP, random_mdp
+from lpirl_teach.mdp import FiniteMDP, policy_transition_matrix, random_mdp
 from lpirl_teach.planning import policy_evaluation, policy_iteration, q_values
 
 __all__ = [
@@ -61,10 +61,6 @@ VALUE_RTOL, VALUE_ATOL = 1e-6, 1e-8
 def _states(s: np.ndarray, limit: int = 6) -> str:
     s = [int(x) for x in s]
     return ", ".join(map(str, s[:limit])) + (", ..." if len(s) > limit else "")
-
-
-def _policy_P(P: np.ndarray, policy: np.ndarray) -> np.ndarray:
-    return P[policy, np.arange(P.shape[1]), :]
 
 
 def _case(mdp: FiniteMDP, policy, **extra) -> dict[str, Any]:
@@ -94,7 +90,7 @@ def _bellman_mistakes(case: dict[str, Any], V: np.ndarray) -> Verdict | None:
     """Name the known mistake that produced the values V, if one did."""
     P, R, gamma, policy = case["P"], case["R"], case["gamma"], case["policy"]
     S = P.shape[1]
-    P_pi = _policy_P(P, policy)
+    P_pi = policy_transition_matrix(P, policy)
     close = lambda x: np.allclose(V, x, rtol=VALUE_RTOL, atol=1e-6)
     for b in range(P.shape[0]):
         if close(np.linalg.solve(np.eye(S) - gamma * P[b], R)):
@@ -132,7 +128,7 @@ def judge_policy_value(case: dict[str, Any], output: Any) -> Verdict:
     known = _bellman_mistakes(case, V)
     if known:
         return known
-    residual = V - (case["R"] + case["gamma"] * _policy_P(case["P"], case["policy"]) @ V)
+    residual = V - (case["R"] + case["gamma"] * policy_transition_matrix(case["P"], case["policy"]) @ V)
     worst = np.flatnonzero(np.abs(residual) > 1e-6)
     return Verdict.fail(
         "other",
@@ -153,7 +149,7 @@ def judge_q_values(case: dict[str, Any], output: Any) -> Verdict:
     if np.allclose(Q, Q_ref, rtol=VALUE_RTOL, atol=VALUE_ATOL):
         return Verdict.ok()
     close = lambda x: np.allclose(Q, x, rtol=VALUE_RTOL, atol=1e-6)
-    P_pi = _policy_P(P, policy)
+    P_pi = policy_transition_matrix(P, policy)
     if close(Q_ref - R[None, :]):
         return Verdict.fail("no_reward", "Q is missing the immediate reward R(s) of the state.")
     if close(R[None, :] + P @ V):
@@ -285,7 +281,7 @@ def _wrong_inverse_matrices(P: np.ndarray, policy: np.ndarray, gamma: float):
     """The margin matrices of the lecture's erratum: the inverse of one action's matrix, either
     the same a as the row (P_pi - P_a)(I - gamma P_a)^{-1}, or a fixed action b for all a."""
     A, S, _ = P.shape
-    P_pi = _policy_P(P, policy)
+    P_pi = policy_transition_matrix(P, policy)
     inverses = [np.linalg.inv(np.eye(S) - gamma * P[b]) for b in range(A)]
     yield np.stack([(P_pi - P[a]) @ inverses[a] for a in range(A)])
     for b in range(A):
@@ -452,7 +448,7 @@ def judge_margin_matrices(case: dict[str, Any], output: Any) -> Verdict:
                 "the inverse is built from one action's transition matrix: it must be "
                 "(I - gamma P_pi)^{-1} with the policy's own P_pi (row s from P_{pi(s)}).",
             )
-    P_pi = _policy_P(P, policy)
+    P_pi = policy_transition_matrix(P, policy)
     inverse = np.linalg.inv(np.eye(S) - gamma * P_pi)
     if close(np.stack([inverse @ (P_pi - P[a]) for a in range(A)])):
         return Verdict.fail("order", "the product is in the wrong order: (P_pi - P_a) comes first.")

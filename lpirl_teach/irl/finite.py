@@ -45,6 +45,7 @@ from lpirl_teach.mdp import (
     FiniteMDP,
     as_mdp,
     check_nonnegative,
+    policy_transition_matrix,
     validate_policy,
     validate_reward,
 )
@@ -172,7 +173,7 @@ def margin_matrices(P, policy: ArrayLike, gamma: float | None = None) -> NDArray
     policy = mdp.check_policy(policy)
     P_dense = mdp.dense_P()
     S = mdp.n_states
-    P_pi = P_dense[policy, np.arange(S), :]
+    P_pi = policy_transition_matrix(P_dense, policy)
     inverse = np.linalg.inv(np.eye(S) - mdp.gamma * P_pi)
     G = (P_pi[None, :, :] - P_dense) @ inverse
     G[~_other_action_mask(policy, mdp.n_actions)] = 0.0

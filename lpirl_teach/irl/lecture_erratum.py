@@ -30,6 +30,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from lpirl_teach.irl.finite import LPSolveError, _min_other_margins, _other_action_mask, _prepare, irl_margins
+from lpirl_teach.mdp import policy_transition_matrix
 
 __all__ = ["ErratumResult", "erratum_lp_irl", "erratum_margin_matrices"]
 
@@ -113,7 +114,7 @@ def erratum_margin_matrices(P, policy: ArrayLike, gamma: float | None = None, *,
     b = _check_action(action, mdp.n_actions)
     P_dense = mdp.dense_P()
     S = mdp.n_states
-    P_pi = P_dense[policy, np.arange(S), :]
+    P_pi = policy_transition_matrix(P_dense, policy)
     wrong_inverse = np.linalg.inv(np.eye(S) - mdp.gamma * P_dense[b])
     G = (P_pi[None, :, :] - P_dense) @ wrong_inverse
     G[~_other_action_mask(policy, mdp.n_actions)] = 0.0
