@@ -204,9 +204,16 @@ def check(assignment: str, question: str, student: Any, case: int | None = None,
     Traceback (most recent call last):
     ...
     AssertionError: hw1_values q1, case 0: ...
+    >>> check("hw1_values", "q1", lambda P, R, gamma, policy: np.zeros(len(R)), case=99)  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    ValueError: case must be a case index in 0..., got 99
     """
     q = get_question(assignment, question)
     cases = q.cases(seed)
+    if case is not None and (isinstance(case, bool) or not isinstance(case, (int, np.integer))
+                             or not 0 <= case < len(cases)):
+        raise ValueError(f"case must be a case index in 0..{len(cases) - 1} of {assignment} {question}, got {case!r}")
     indices = range(len(cases)) if case is None else [case]
     for k in indices:
         try:
