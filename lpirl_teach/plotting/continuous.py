@@ -16,6 +16,8 @@ from matplotlib.colors import ListedColormap
 from numpy.typing import ArrayLike
 
 from lpirl_teach.envs.continuous_grid import MOVES
+from lpirl_teach.envs.mountain_car import THROTTLE
+from lpirl_teach.mdp import validate_policy
 
 __all__ = [
     "PAPER_FIGURE5",
@@ -123,10 +125,14 @@ def plot_reward_surface(
 
 
 def plot_grid_policy(n: int, policy: ArrayLike, ax: Axes | None = None, *, every: int = 3, title: str | None = None) -> Axes:
-    """Arrows of a cell policy of the n x n unit-square model (every ``every``-th cell)."""
-    pol = np.asarray(policy)
-    if pol.shape != (n * n,):
-        raise ValueError(f"policy must have shape ({n * n},), got {pol.shape}")
+    """Arrows of a cell policy of the n x n unit-square model (every ``every``-th cell).
+
+    >>> plot_grid_policy(2, [0, 1, 2, 4])
+    Traceback (most recent call last):
+    ...
+    ValueError: policy[3] = 4 is not an action: actions are 0..3
+    """
+    pol = validate_policy(policy, n * n, len(MOVES))
     ax = _new_axes(ax, figsize=(4.2, 4.0))
     centers = (np.arange(n) + 0.5) / n
     gx, gy = np.meshgrid(centers, centers, indexing="ij")
@@ -147,7 +153,7 @@ def plot_car_policy(
 ) -> Axes:
     """The mountain car's action on its (position, velocity) grid, with a colour bar."""
     p, v = np.asarray(positions), np.asarray(velocities)
-    pol = np.asarray(policy).reshape(p.size, v.size)
+    pol = validate_policy(np.asarray(policy), p.size * v.size, THROTTLE.size).reshape(p.size, v.size)
     ax = _new_axes(ax, figsize=(5.2, 3.8))
     cmap = ListedColormap(["C0", "0.85", "C3"])
     im = ax.imshow(
