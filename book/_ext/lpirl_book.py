@@ -327,7 +327,13 @@ def assignment_sources(root: Path) -> list[Path]:
 
 def _source_key(source: Path) -> str:
     """Cache key: the source notebook's bytes and the otter version (its output format)."""
-    import otter
+    try:
+        import otter
+    except ImportError as exc:  # pragma: no cover - depends on the environment
+        raise ConfigError(
+            "the book publishes the student assignments, made by otter assign: install the "
+            "'grading' extra (pip install -c constraints.txt -e '.[book,grading]')"
+        ) from exc
 
     digest = hashlib.sha256(source.read_bytes())
     digest.update(f"otter {otter.__version__}".encode())
