@@ -106,6 +106,7 @@ def plot_values(
     cmap: str = "viridis",
     colorbar: bool = True,
     annotate: bool = True,
+    colorbar_label: str = "value",
 ) -> Axes:
     """A per-state array (a value function V, a reward R, ...) as a heat map on the grid.
 
@@ -123,6 +124,8 @@ def plot_values(
         A matplotlib colour map.
     colorbar : bool
         Add a colour bar beside the grid.
+    colorbar_label : str
+        What the colour bar measures ("value", "reward", "margin", ...).
     annotate : bool
         Write each value (2 decimals) in its cell; skipped above 12 x 12, where it is unreadable.
 
@@ -159,7 +162,7 @@ def plot_values(
     r, c = world.goal
     ax.text(c, r - 0.28, "G", ha="center", va="center", fontsize=8, fontweight="bold", color="#f97316", zorder=4)
     if colorbar:
-        ax.figure.colorbar(image, ax=ax, fraction=0.046, pad=0.04, label="value")
+        ax.figure.colorbar(image, ax=ax, fraction=0.046, pad=0.04, label=colorbar_label)
     ax.set_title("State values" if title is None else title)
     return ax
 
@@ -409,9 +412,9 @@ def plot_lambda_sweep(
     twin.set_ylim(-0.5, rew.shape[1] + 0.5)
     k = collapse_index(rew)
     if k is not None:
-        ax.axvline(lam[k], color="0.3", linestyle=":", label=rf"$R = 0$ from $\lambda = {lam[k]:g}$")
+        ax.axvline(lam[k], color="0.3", linestyle=":", label=rf"$R = 0$ from $\lambda = {lam[k]:.3g}$")
     if current is not None:
-        ax.axvline(float(current), color="C3", linewidth=1.5, label=rf"$\lambda = {float(current):g}$")
+        ax.axvline(float(current), color="C3", linewidth=1.5, label=rf"$\lambda = {float(current):.3g}$")
     ax.set_xlabel(r"L1 penalty $\lambda$")
     ax.set_ylabel("L1 norm")
     ax.set_ylim(bottom=0)
@@ -424,7 +427,7 @@ def _sweep_legend(ax: Axes, twin: Axes) -> None:
     """One legend for the curves of both y axes."""
     handles, labels = ax.get_legend_handles_labels()
     h2, l2 = twin.get_legend_handles_labels()
-    ax.legend(handles + h2, labels + l2, fontsize=8, loc="upper right")
+    ax.legend(handles + h2, labels + l2, fontsize=9, loc="upper right")
 
 
 def lambda_sweep_animation(

@@ -347,10 +347,12 @@ class RewardRecoveryExplorer(Explorer):
         titles = self._titles(state)
         annotate = state.world.n <= ANNOTATE_MAX_N
         # The true reward needs no numbers (1 at G, 0 elsewhere); fewer texts, faster frames.
-        plot_values(state.world, state.world.reward, ax_true, title=titles["true"], annotate=False)
-        plot_values(state.world, state.result.reward, ax_rec, title=titles["recovered"], annotate=annotate)
+        plot_values(state.world, state.world.reward, ax_true, title=titles["true"], annotate=False,
+                    colorbar_label="reward")
+        plot_values(state.world, state.result.reward, ax_rec, title=titles["recovered"], annotate=annotate,
+                    colorbar_label="reward")
         plot_values(state.world, _finite(state.result.min_margins), ax_margin, title=titles["margins"],
-                    cmap="RdBu", annotate=annotate)
+                    cmap="RdBu", annotate=annotate, colorbar_label="smallest margin")
         update_heat_map(ax_margin, state.world, _finite(state.result.min_margins), title=titles["margins"],
                         symmetric=True)
         self._current_line = None
