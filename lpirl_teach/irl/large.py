@@ -182,7 +182,7 @@ def solve_penalised_lp(
     x = D @ theta
     mins = np.full(G, np.inf)
     np.minimum.at(mins, g, x)
-    objective = float(np.sum(np.where(mins >= 0, mins, slope * mins)))
+    objective = float(np.sum(penalty(mins, slope)))
     return theta, objective, "optimal", elapsed
 
 
