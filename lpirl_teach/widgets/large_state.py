@@ -16,13 +16,14 @@ from typing import Any, Mapping
 import numpy as np
 from numpy.typing import NDArray
 
+from lpirl_teach.envs.mountain_car import X_MAX, X_MIN
 from lpirl_teach.widgets._core import Explorer, check_int_range
 
 __all__ = ["LargeStateExplorer", "LargeStateState"]
 
 VARIANTS = ("goal", "valley")
 #: Position range of mountain car.
-X_RANGE = (-1.2, 0.5)
+X_RANGE = (X_MIN, X_MAX)
 
 
 @dataclass(frozen=True)
