@@ -45,7 +45,10 @@ class PlanningResult:
     V : ndarray, shape (S,)
         The value of ``policy`` (policy iteration: exact; value iteration: the last iterate).
     policy : ndarray of int, shape (S,)
-        A greedy (optimal) policy; ties are broken towards the lowest action index.
+        A greedy (optimal) policy. Value iteration breaks ties towards the lowest action
+        index; policy iteration keeps its current action when it is tied with the best
+        (starting from ``policy0``, action 0 everywhere by default), so where actions tie
+        the two may return different, equally optimal, policies.
     n_iter : int
         Iterations used.
     history : tuple of ndarray

@@ -121,6 +121,8 @@ def sample_trajectories(
     if start is None:
         initial = mdp.initial
     elif np.ndim(start) == 0:
+        if isinstance(start, bool) or not isinstance(start, (int, np.integer)):
+            raise TypeError(f"start must be an integer state or a distribution over states, got {start!r}")
         if not 0 <= int(start) < S:
             raise ValueError(f"start must be a state in 0..{S - 1}, got {start!r}")
         initial = np.zeros(S)

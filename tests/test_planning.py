@@ -103,3 +103,15 @@ def test_planning_rejects_bad_values():
         q_values(mdp, [1.0, 2.0])
     with pytest.raises(ValueError, match="tol must be a finite number >= 0"):
         optimal_actions(mdp, tol=-1.0)
+
+
+def test_trajectory_start_must_be_a_state():
+    from lpirl_teach.rollouts import sample_trajectories
+
+    mdp = random_mdp(4, 2, seed=0)
+    with pytest.raises(TypeError, match="start must be an integer state"):
+        sample_trajectories(mdp, [0, 0, 0, 0], 2, 3, start=1.5)
+    with pytest.raises(ValueError, match=r"start must be a state in 0..3"):
+        sample_trajectories(mdp, [0, 0, 0, 0], 2, 3, start=7)
+    trajectories = sample_trajectories(mdp, [0, 0, 0, 0], 5, 3, start=2, seed=1)
+    assert (trajectories.states[:, 0] == 2).all()
