@@ -84,6 +84,15 @@ def update_heat_map(ax, world, values, *, title: str, symmetric: bool = False) -
     ax.set_title(title)
 
 
+def _canvas_png(canvas) -> bytes:
+    """The canvas's current pixels as PNG bytes (fast compression: frames, not archives)."""
+    from PIL import Image
+
+    buffer = io.BytesIO()
+    Image.fromarray(np.asarray(canvas.buffer_rgba())).save(buffer, format="png", compress_level=1)
+    return buffer.getvalue()
+
+
 class Explorer(abc.ABC):
     """Base class: settings -> validated -> computed -> drawn, with a message on bad input.
 
@@ -174,40 +183,40 @@ class Explorer(abc.ABC):
         kept; later frames paint only the data over that background. Tick labels, frames and
         axis labels, which dominate matplotlib's drawing time, are drawn once per layout.
         """
-        from PIL import Image
-
         canvas = self.figure.canvas
         if not self.BLIT:
             canvas.draw()
             if self._layout_pending:
                 self.figure.set_layout_engine("none")
                 self._layout_pending = False
-            buffer = io.BytesIO()
-            Image.fromarray(np.asarray(canvas.buffer_rgba())).save(buffer, format="png", compress_level=1)
-            return buffer.getvalue()
+            return _canvas_png(canvas)
         if self._background is None:
             canvas.draw()  # lays the figure out (constrained) with every artist visible
             if self._layout_pending:
                 self.figure.set_layout_engine("none")
                 self._layout_pending = False
-            dynamic = self._dynamic_artists()
-            # A full draw re-positions the titles from what is visible; keep the positions of
-            # the complete figure for the frames painted later.
-            positions = [(a, a.get_position()) for a in dynamic if hasattr(a, "get_position") and not hasattr(a, "get_subplotspec")]
-            for artist in dynamic:
-                artist.set_visible(False)
-            canvas.draw()
-            self._background = canvas.copy_from_bbox(self.figure.bbox)
-            for artist in dynamic:
-                artist.set_visible(True)
-            for artist, position in positions:
-                artist.set_position(position)
+            self._capture_background()
         canvas.restore_region(self._background)
         for artist in self._dynamic_artists():
             self.figure.draw_artist(artist)
-        buffer = io.BytesIO()
-        Image.fromarray(np.asarray(canvas.buffer_rgba())).save(buffer, format="png", compress_level=1)
-        return buffer.getvalue()
+        return _canvas_png(canvas)
+
+    def _capture_background(self) -> None:
+        """Draw the figure without its data and keep the pixels as the frames' background."""
+        canvas = self.figure.canvas
+        dynamic = self._dynamic_artists()
+        # A draw re-positions the titles from what is visible; keep the positions of the
+        # complete figure for the frames painted later.
+        positions = [(a, a.get_position()) for a in dynamic
+                     if hasattr(a, "get_position") and not hasattr(a, "get_subplotspec")]
+        for artist in dynamic:
+            artist.set_visible(False)
+        canvas.draw()
+        self._background = canvas.copy_from_bbox(self.figure.bbox)
+        for artist in dynamic:
+            artist.set_visible(True)
+        for artist, position in positions:
+            artist.set_position(position)
 
     def _dynamic_artists(self) -> list:
         """The artists painted on every frame, in drawing order (see :meth:`png`)."""

@@ -17,7 +17,7 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from lpirl_teach.widgets._core import Explorer, check_int_range, grid_world_from
+from lpirl_teach.widgets._core import Explorer, _canvas_png, check_int_range, grid_world_from
 
 __all__ = ["ImitationExplorer"]
 
@@ -108,32 +108,15 @@ class ImitationExplorer(Explorer):
         is made only when the next frame updates the bars in place, by one draw of the frame
         alone. Frames painted over it are the pixels of a full draw (a test compares them).
         """
-        import io
-
-        from PIL import Image
-
         canvas = self.figure.canvas
         if self._layout_pending:
             canvas.draw()
             self.figure.set_layout_engine("none")
             self._layout_pending = False
             self._background = None
-            buffer = io.BytesIO()
-            Image.fromarray(np.asarray(canvas.buffer_rgba())).save(buffer, format="png", compress_level=1)
-            return buffer.getvalue()
+            return _canvas_png(canvas)
         if self._background is None:
-            dynamic = self._dynamic_artists()
-            # The draw of the frame alone moves the title; keep where the full draw put it.
-            positions = [(a, a.get_position()) for a in dynamic if hasattr(a, "get_position")
-                         and not hasattr(a, "get_subplotspec")]
-            for artist in dynamic:
-                artist.set_visible(False)
-            canvas.draw()
-            self._background = canvas.copy_from_bbox(self.figure.bbox)
-            for artist in dynamic:
-                artist.set_visible(True)
-            for artist, position in positions:
-                artist.set_position(position)
+            self._capture_background()
         return super().png()
 
     def _dynamic_artists(self) -> list:
