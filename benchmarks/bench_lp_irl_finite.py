@@ -2,7 +2,7 @@
 
 Set-up of issue 2: noise 0.3, gamma 0.9, l1_penalty 1.05, r_max 1, the expert is the optimal
 policy. Each case runs in a fresh Python process so that its peak resident memory is its own.
-The dense path stops at the first size where it takes longer than 60 s.
+The dense path is stopped (killed) once a solve passes 60 s and is not run at larger sizes.
 
 Targets: sparse path on 100 x 100 (S = 10,000) in under 30 s and 4 GB; 30 x 30 in under 2 s.
 
@@ -40,13 +40,18 @@ print(json.dumps({{
 DENSE_LIMIT_S = 60.0
 
 
-def run_case(n: int, method: str) -> dict:
-    out = subprocess.run(
-        [sys.executable, "-c", CASE.format(n=n, method=method)],
-        capture_output=True,
-        text=True,
-        check=True,
-    )
+def run_case(n: int, method: str, timeout: float | None = None) -> dict | None:
+    """One solve in a fresh process; None when it is still running after ``timeout`` s."""
+    try:
+        out = subprocess.run(
+            [sys.executable, "-c", CASE.format(n=n, method=method)],
+            capture_output=True,
+            text=True,
+            check=True,
+            timeout=timeout,
+        )
+    except subprocess.TimeoutExpired:
+        return None
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
@@ -62,13 +67,16 @@ def main() -> None:
     for n in args.sizes:
         sparse = run_case(n, "sparse")
         assert sparse["expert_optimal"], f"sparse path: expert not optimal at n={n}"
-        dense = run_case(n, "dense") if dense_on else None
+        # The dense path is killed once it passes the limit, and not run at larger sizes.
+        dense = run_case(n, "dense", timeout=DENSE_LIMIT_S) if dense_on else None
         if dense is not None:
             ratio = f"{dense['seconds'] / sparse['seconds']:12.1f}"
             diff = f"{abs(dense['objective'] - sparse['objective']):10.2e}"
             dense_cols = f"{dense['seconds']:9.2f} {dense['peak_mb']:9.0f}"
-            if dense["seconds"] > DENSE_LIMIT_S:
-                dense_on = False
+        elif dense_on:
+            dense_on = False
+            ratio, diff = f"{'> ' + format(DENSE_LIMIT_S / sparse['seconds'], '.0f'):>12}", f"{'-':>10}"
+            dense_cols = f"{'> 60':>9} {'(killed)':>9}"
         else:
             ratio, diff, dense_cols = f"{'-':>12}", f"{'-':>10}", f"{'(stopped)':>9} {'':>9}"
         print(
