@@ -289,8 +289,10 @@ def _solve_dense(mdp, policy, l1_penalty, r_max) -> tuple[NDArray[np.float64], s
 
     problem = finite_lp_problem(mdp, policy, l1_penalty=l1_penalty, r_max=r_max)
     try:
-        # Named solver: cvxpy's default (Clarabel) returns 11.99999999 for 12.
-        problem.solve(solver=cp.HIGHS)
+        # Named solver: cvxpy's default (Clarabel) returns 11.99999999 for 12. Serial dual
+        # simplex (strategy 1): HiGHS's default picks its parallel variant, which on two cores
+        # took 100 ms instead of 70 ms on the 10 x 10 grid (benchmarks/bench_widgets.py).
+        problem.solve(solver=cp.HIGHS, highs_options={"simplex_strategy": 1})
     except cp.error.SolverError as exc:
         raise LPSolveError(f"HiGHS failed on the dense finite LP-IRL problem: {exc}") from exc
     if problem.status != cp.OPTIMAL:
