@@ -283,10 +283,6 @@ class FiniteMDP:
         """Return the same MDP with another discount."""
         return FiniteMDP(self.P, R=self.R, gamma=gamma, initial=self.initial)
 
-    def transition(self, a: int):
-        """P_a as a matrix (dense ndarray or CSR, as stored)."""
-        return self.P[a]
-
     def dense_P(self) -> NDArray[np.float64]:
         """P as a dense array of shape (A, S, S) (for small MDPs and for teaching)."""
         if self.is_sparse:
