@@ -40,6 +40,19 @@ def p90(values: list[float]) -> float:
     return ordered[min(len(ordered) - 1, int(round(0.9 * (len(ordered) - 1))))]
 
 
+def table_row(lab: str, e: int, size: str, label: str, lat: list[float]) -> str:
+    """One line of the table: the control's median and p90 latency and whether they meet the
+    targets."""
+    name = lab if e == 0 else f"{lab} [{e}]"
+    if not lat:
+        return f"{name:<34} {size:>6}  {label:<22} {0:>3} {'-':>7} {'-':>7}  no figure change"
+    med, top = statistics.median(lat), p90(lat)
+    basis = lab.startswith("03_") and "basis" in label
+    ok = med <= TARGET_BASIS_MS if basis else (med <= TARGET_MEDIAN_MS and top <= TARGET_P90_MS)
+    return (f"{name:<34} {size:>6}  {label:<22} {len(lat):>3} {med:>7.0f} {top:>7.0f}  "
+            f"{'yes' if ok else 'NO'}")
+
+
 def timed_change(
     session, c: dict, action, timeout_s: float = 120.0, quiet_ms: float = 250.0
 ) -> float | None:
@@ -171,15 +184,10 @@ def bench_lab(session, lab: str, n_changes: int, slow_changes: int) -> tuple[flo
                     latencies.append(ms)
             if c["label"] == "grid size n" and size is not None:
                 set_grid_size(session, size)  # the n control itself moved the size
-            rows.append(
-                (
-                    lab,
-                    c["explorer"],
-                    "-" if size is None else f"{size}x{size}",
-                    c["label"],
-                    latencies,
-                )
-            )
+            row = (lab, c["explorer"], "-" if size is None else f"{size}x{size}", c["label"],
+                   latencies)
+            print("[bench] " + table_row(*row), file=sys.stderr, flush=True)  # progress
+            rows.append(row)
     session.server.shutdown_kernels()
     return run_all, rows
 
@@ -218,18 +226,8 @@ def main(argv: list[str] | None = None) -> int:
         f"(Lab 3 basis: median <= {TARGET_BASIS_MS})\n"
     )
     print(f"{'lab':<34} {'size':>6}  {'control':<22} {'n':>3} {'median':>7} {'p90':>7}  meets")
-    for lab, e, size, label, lat in rows:
-        if not lat:
-            print(f"{lab:<34} {size:>6}  {label:<22} {0:>3} {'-':>7} {'-':>7}  no figure change")
-            continue
-        med, top = statistics.median(lat), p90(lat)
-        basis = lab.startswith("03_") and "basis" in label
-        ok = med <= TARGET_BASIS_MS if basis else (med <= TARGET_MEDIAN_MS and top <= TARGET_P90_MS)
-        name = lab if e == 0 else f"{lab} [{e}]"
-        print(
-            f"{name:<34} {size:>6}  {label:<22} {len(lat):>3} {med:>7.0f} {top:>7.0f}  "
-            f"{'yes' if ok else 'NO'}"
-        )
+    for row in rows:
+        print(table_row(*row))
     print(f"\nRun All (open lab already loaded; s), target <= {TARGET_RUN_ALL_S}")
     for lab, seconds in run_alls.items():
         print(f"{lab:<34} {seconds:>6.1f}  {'yes' if seconds <= TARGET_RUN_ALL_S else 'NO'}")

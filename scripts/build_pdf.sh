@@ -5,16 +5,8 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/setup.sh
-if ! command -v chromium >/dev/null 2>&1; then
-    if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null 2>&1; then
-        echo "[pdf] installing Debian's chromium to print the book"
-        apt-get update -qq
-        DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium >/dev/null
-    else
-        echo "[pdf] chromium is missing and cannot be installed here (needs root and apt-get)" >&2
-        exit 1
-    fi
-fi
+source scripts/debian_tool.sh
+ensure_debian_tool chromium chromium "to print the book" || exit 1
 if [ "${1:-}" = "--rebuild" ] || [ ! -f _build/html/index.html ]; then
     bash scripts/build_book.sh
 fi

@@ -4,28 +4,12 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/setup.sh
-# The book's offline rendering test (tests/test_book.py) opens every page in Debian's headless
-# Chromium inside a network namespace (unshare -n); install the browser where it is missing.
-if ! command -v chromium >/dev/null 2>&1; then
-    if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null 2>&1; then
-        echo "[test] installing chromium for the book's rendering test"
-        apt-get update -qq
-        DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium >/dev/null
-    else
-        echo "[test] chromium is missing and cannot be installed here (needs root and apt-get)" >&2
-    fi
-fi
-# The batch grader runs every submission in a bubblewrap sandbox (tests/test_grading*.py grade
-# hostile submissions in it); install it where it is missing.
-if ! command -v bwrap >/dev/null 2>&1; then
-    if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null 2>&1; then
-        echo "[test] installing bubblewrap for the grader's sandbox"
-        apt-get update -qq
-        DEBIAN_FRONTEND=noninteractive apt-get install -y -qq bubblewrap >/dev/null
-    else
-        echo "[test] bubblewrap is missing and cannot be installed here (needs root and apt-get)" >&2
-    fi
-fi
+source scripts/debian_tool.sh
+# The book's rendering tests and the labs' browser tests drive Debian's headless Chromium; the
+# batch grader runs every submission in a bubblewrap sandbox (tests/test_grading*.py grade
+# hostile submissions in it). Without them those tests fail and say why.
+ensure_debian_tool chromium chromium "for the book's and the labs' browser tests" || true
+ensure_debian_tool bwrap bubblewrap "for the grader's sandbox" || true
 export MPLBACKEND=Agg
 # The course's linear algebra is many small solves; with 2 cores, OpenBLAS threads fighting
 # each other (and the other process's) made small fits 10-30x slower. One thread each.
