@@ -14,6 +14,7 @@ from lpirl_teach.envs.gridworld import Action, GridWorld
 from lpirl_teach.irl.finite import lambda_sweep, lp_irl
 from lpirl_teach.planning import optimal_actions, policy_iteration
 from lpirl_teach.plotting.grid import (
+    heat_map,
     lambda_sweep_animation,
     plot_lambda_sweep,
     plot_policy,
@@ -44,7 +45,7 @@ def _arrow_cells_and_actions(world, q):
 def test_values_heat_map_puts_the_goal_where_the_world_has_it(goal):
     world = GridWorld(n=5, goal=goal)
     ax = plot_values(world, world.reward, title="true reward")
-    image = np.asarray(ax.images[0].get_array())
+    image = np.asarray(heat_map(ax).get_array())
     assert image.shape == (5, 5)
     assert tuple(int(i) for i in np.unravel_index(np.argmax(image), image.shape)) == goal
     # row 0 at the top: the y axis runs downwards
@@ -63,7 +64,7 @@ def test_values_without_colorbar_or_annotations():
     assert len(ax.figure.axes) == 1
     assert [t.get_text() for t in ax.texts] == ["G"]
     # state s = row * n + col lands at image[row, col]
-    image = np.asarray(ax.images[0].get_array())
+    image = np.asarray(heat_map(ax).get_array())
     assert image[2, 3] == world.state(2, 3)
 
 
@@ -143,7 +144,7 @@ def test_reward_heat_map_by_default_centred_on_zero_with_one_colour_bar():
     reward = np.where(np.arange(9) == world.goal_state, 1.0, 0.0) - 0.25 * (np.arange(9) == 0)
     _, ax = plt.subplots()
     assert plot_reward(world, reward, ax) is ax
-    image = ax.images[0]
+    image = heat_map(ax)
     np.testing.assert_allclose(image.get_clim(), (-1.0, 1.0))  # the sign reads from the colour
     np.testing.assert_allclose(image.get_array(), world.grid(reward))
     assert len(ax.figure.axes) == 2  # the panel and its one colour bar
@@ -206,7 +207,7 @@ def test_animation_has_one_frame_per_lambda_and_renders_statically():
     assert fig.dpi >= 100
     with pytest.raises(ValueError, match="dpi must be an integer >= 100"):
         lambda_sweep_animation(world, lambdas, rewards, dpi=60)
-    image = fig.axes[0].images[0]
+    image = heat_map(fig.axes[0])
     anim._func(1)
     frame = np.asarray(image.get_array())
     assert tuple(int(i) for i in np.unravel_index(np.argmax(frame), frame.shape)) == world.goal

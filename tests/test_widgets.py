@@ -450,3 +450,58 @@ def test_planning_summary_counts_tied_states_besides_the_goal(n, goal_col, expec
     tied[explorer.result.world.goal_state] = False
     assert int(tied.sum()) == expected
     assert explorer.summary().endswith(f"(besides the goal): {expected}")
+
+
+# --- painting only what changed -----------------------------------------------------------
+def _pixels(png: bytes) -> np.ndarray:
+    import io
+
+    from PIL import Image
+
+    return np.asarray(Image.open(io.BytesIO(png)))
+
+
+@pytest.mark.parametrize(
+    ("explorer_class", "changes"),
+    [
+        # the step slider redraws the values and the policy; the goal moves the "G"s too
+        ("PlanningExplorer", [{"step": 3}, {"step": 4}, {"noise": 0.2}, {"goal_row": 2},
+                              {"step": 0}]),
+        # lambda leaves the true reward (and usually its colour bar) untouched
+        ("RewardRecoveryExplorer", [{"l1_penalty": 2.0}, {"l1_penalty": 2.5}, {"noise": 0.1},
+                                    "sweep", {"goal_col": 2}, "sweep", {"r_max": 2.0}, "sweep",
+                                    {"formulation": "dense"}, {"l1_penalty": 0.5}]),
+        ("BeyondExplorer", [{"l1_penalty": 2.0}, {"seed": 3}, {"method": "LP-IRL"},
+                            {"goal_row": 1}]),
+    ],
+)
+def test_frames_painted_in_part_are_the_pixels_of_a_full_draw(explorer_class, changes):
+    import lpirl_teach.widgets as explorers
+
+    explorer = getattr(explorers, explorer_class)()
+    explorer.png()
+    for change in changes:
+        if change == "sweep":
+            explorer.run_sweep()
+        else:
+            assert explorer.update(**change), explorer.message
+        frame = _pixels(explorer.png())
+        # what matplotlib draws for the same figure, every artist, from scratch
+        explorer.figure.canvas.draw()
+        full = np.asarray(explorer.figure.canvas.buffer_rgba())
+        differ = np.any(frame != full, axis=-1)
+        assert not differ.any(), (change, int(differ.sum()), np.argwhere(differ)[:3].tolist())
+        explorer._background = None  # the canvas was drawn over: the next frame starts afresh
+
+
+def test_an_unchanged_figure_is_not_painted_again(monkeypatch):
+    explorer = RewardRecoveryExplorer()
+    first = explorer.png()
+    painted = []
+    monkeypatch.setattr(explorer.figure, "draw_artist", lambda artist: painted.append(artist))
+    assert explorer.png() is first and painted == []
+    # a new lambda repaints the recovered reward, the margins and the sweep, not the true reward
+    assert explorer.update(l1_penalty=2.0)
+    explorer.png()
+    true_panel = explorer.figure.axes[0]
+    assert painted and all(getattr(a, "axes", a) is not true_panel for a in painted)

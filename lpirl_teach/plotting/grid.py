@@ -20,6 +20,7 @@ import matplotlib.animation as animation
 import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.axes import Axes
+from matplotlib.collections import QuadMesh
 from matplotlib.colors import Normalize
 from matplotlib.figure import Figure, SubFigure
 from matplotlib.gridspec import GridSpecBase
@@ -33,6 +34,7 @@ if TYPE_CHECKING:
     from mpl_toolkits.mplot3d import Axes3D
 
 __all__ = [
+    "heat_map",
     "lambda_sweep_animation",
     "plot_lambda_sweep",
     "plot_policy",
@@ -74,6 +76,42 @@ def _frame_grid(world: GridWorld, ax: Axes) -> None:
         ax.set_yticks(np.arange(-0.5, n, 1.0), minor=True)
         ax.grid(which="minor", color="0.75", linewidth=0.6)
         ax.tick_params(which="minor", length=0)
+
+
+#: The gid of the cells' mesh drawn by :func:`plot_values` and :func:`lambda_sweep_animation`.
+HEAT_MAP_GID = "heat map"
+
+
+def _cell_mesh(world: GridWorld, values: ArrayLike, ax: Axes, **style) -> QuadMesh:
+    """One quadrilateral a cell, coloured by ``values`` (shape (S,)), row 0 at the top.
+
+    A mesh, not ``imshow``: Agg fills 100 quads in well under a millisecond, where an image is
+    resampled to the output resolution first (4-15 ms a panel at the labs' 2x pixel ratio, a
+    large share of a live figure's redraw). Without antialiasing, neighbouring cells meet with
+    no seam, as in a nearest-neighbour image."""
+    edges = np.arange(world.n + 1) - 0.5
+    mesh = ax.pcolormesh(edges, edges, world.grid(np.asarray(values)), shading="flat",
+                         antialiased=False, edgecolors="none", **style)
+    mesh.set_gid(HEAT_MAP_GID)
+    return mesh
+
+
+def heat_map(ax: Axes) -> QuadMesh:
+    """The heat map (a :class:`~matplotlib.collections.QuadMesh`, one quad a cell) drawn on
+    ``ax`` by :func:`plot_values`, :func:`plot_reward` or :func:`lambda_sweep_animation`: its
+    ``get_array()`` is the (n, n) picture of the values, ``colorbar`` its colour bar.
+
+    Examples
+    --------
+    >>> world = GridWorld(n=2)
+    >>> heat_map(plot_values(world, [0.0, 1.0, 2.0, 3.0])).get_array().tolist()
+    [[0.0, 1.0], [2.0, 3.0]]
+    >>> plt.close("all")
+    """
+    for collection in ax.collections:
+        if collection.get_gid() == HEAT_MAP_GID and isinstance(collection, QuadMesh):
+            return collection
+    raise ValueError("ax has no heat map (draw one with plot_values or plot_reward)")
 
 
 def _draw_walls(world: GridWorld, ax: Axes) -> None:
@@ -164,7 +202,7 @@ def plot_values(
     --------
     >>> world = GridWorld(n=3)
     >>> ax = plot_values(world, world.reward, title="True reward")
-    >>> image = ax.images[0].get_array()
+    >>> image = heat_map(ax).get_array()
     >>> tuple(int(i) for i in np.unravel_index(np.argmax(image), image.shape)) == world.goal
     True
     >>> plt.close(ax.figure)
@@ -172,31 +210,33 @@ def plot_values(
     world = _check_world(world)
     v = validate_reward(values, world.n_states, "values")
     ax = _new_axes(ax)
-    image = ax.imshow(world.grid(v), cmap=cmap, origin="upper", interpolation="nearest",
-                      extent=(-0.5, world.n - 0.5, world.n - 0.5, -0.5))
+    mesh = _cell_mesh(world, v, ax, cmap=cmap)
     low, high = (float(v.min()), float(v.max())) if v.size else (0.0, 0.0)
     if symmetric:
         high = max(abs(low), abs(high))
         low = -high
     if not high > low:  # a constant field: a unit span, not a colour bar scaled by 1e-12
         low, high = low - 1.0, high + 1.0
-    image.set_clim(low, high)
+    mesh.set_clim(low, high)
     _frame_grid(world, ax)
     _draw_walls(world, ax)
     if annotate and world.n <= 12:
-        norm = image.norm
+        norm = mesh.norm
         for s in range(world.n_states):
             r, c = world.coords(s)
             if (r, c) in world.walls:
                 continue
+            # clipped to the axes, where a cell's label always is: a live figure then knows,
+            # without measuring 100 texts, that they stay inside the panel
             ax.text(c, r + 0.28, cell_label(v[s]), ha="center", va="center",
                     fontsize=8 if world.n <= 7 else 6.5,
-                    color=label_color(cmap, float(np.asarray(norm(v[s])))), zorder=4)
+                    color=label_color(cmap, float(np.asarray(norm(v[s])))), zorder=4,
+                    clip_on=True)
     r, c = world.coords(world.goal_state)
     ax.text(c, r - 0.28, "G", ha="center", va="center", fontsize=8, fontweight="bold",
-            color="#f97316", zorder=4)
+            color="#f97316", zorder=4, clip_on=True)
     if colorbar:
-        ax.figure.colorbar(image, ax=ax, fraction=0.046, pad=0.04, label=colorbar_label)
+        ax.figure.colorbar(mesh, ax=ax, fraction=0.046, pad=0.04, label=colorbar_label)
     ax.set_title("State values" if title is None else title)
     return ax
 
@@ -332,7 +372,7 @@ def plot_reward(
     --------
     >>> world = GridWorld(n=3)
     >>> ax = plot_reward(world, world.reward, title="True reward")
-    >>> [float(x) for x in ax.images[0].get_clim()]          # centred on 0
+    >>> [float(x) for x in heat_map(ax).get_clim()]          # centred on 0
     [-1.0, 1.0]
     >>> plt.close(ax.figure)
     >>> ax = plot_reward(world, world.reward, plt.figure().add_subplot(projection="3d"))
@@ -550,9 +590,7 @@ def lambda_sweep_animation(
     fig, (ax_grid, ax_sweep) = plt.subplots(1, 2, figsize=(9.6, 4.0), dpi=dpi, layout="constrained",
                                             gridspec_kw={"width_ratios": [1, 1.25]})
     limit = max(float(np.max(np.abs(rew))), 1e-12)
-    image = ax_grid.imshow(world.grid(rew[0]), cmap="RdBu_r", vmin=-limit, vmax=limit,
-                           origin="upper", interpolation="nearest",
-                           extent=(-0.5, world.n - 0.5, world.n - 0.5, -0.5))
+    image = _cell_mesh(world, rew[0], ax_grid, cmap="RdBu_r", vmin=-limit, vmax=limit)
     _frame_grid(world, ax_grid)
     _draw_walls(world, ax_grid)
     r, c = world.coords(world.goal_state)
@@ -569,7 +607,7 @@ def lambda_sweep_animation(
     marker_count = ax_count.get_lines()[-1]
 
     def update(i: int):
-        image.set_data(world.grid(rew[i]))
+        image.set_array(world.grid(rew[i]))
         for line in (marker, marker_count):
             line.set_xdata([lam[i], lam[i]])
         count = int(np.count_nonzero(rew[i]))

@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import abc
 import html
-import io
 import time
 from collections.abc import Callable, Mapping
 from typing import TYPE_CHECKING, Any, cast
@@ -20,7 +19,7 @@ import numpy as np
 
 # The package's one integer validator (issue 13): the widgets refuse what the package refuses.
 from lpirl_teach.mdp import check_int_range
-from lpirl_teach.plotting.grid import cell_label, label_color
+from lpirl_teach.plotting.grid import cell_label, heat_map, label_color
 
 if TYPE_CHECKING:
     from matplotlib.artist import Artist
@@ -51,39 +50,47 @@ def update_heat_map(ax, world, values, *, title: str, symmetric: bool = False,
     them. Cheaper than drawing the panel again (no new ticks, text objects or colour bar).
 
     A constant field gets the limits (v - 1, v + 1), not a span of 1e-12 that a colour bar
-    would label with a "1e-12" scale."""
+    would label with a "1e-12" scale.
+
+    Only what differs is set: a panel whose numbers did not change stays clean (matplotlib's
+    ``stale``), and :meth:`Explorer.png` does not paint it again."""
     values = np.asarray(values, dtype=np.float64)
-    image = ax.images[0]
-    image.set_data(world.grid(values))
+    image = heat_map(ax)
+    picture = world.grid(values)
+    if not np.array_equal(np.asarray(image.get_array()), picture):
+        image.set_array(picture)
     low, high = (float(values.min()), float(values.max())) if limits is None else limits
     if symmetric:  # a diverging map: 0 in the middle, the sign readable from the colour
         high = max(abs(low), abs(high))
         low = -high
     if not high > low:
         low, high = low - 1.0, high + 1.0
-    image.set_clim(low, high)
+    if image.get_clim() != (low, high):
+        image.set_clim(low, high)
     cells = [s for s in range(world.n_states) if world.coords(s) not in world.walls]
     annotations = [t for t in ax.texts if t.get_text() != "G"]
     for marker in (t for t in ax.texts if t.get_text() == "G"):
         # plot_values writes "G" above the centre of the goal cell; follow a moved goal
         x, y = marker.get_position()
         r, c = world.goal
-        marker.set_position((c, r + (y - round(y))))
+        if (x, y) != (c, r + (y - round(y))):
+            marker.set_position((c, r + (y - round(y))))
     if len(annotations) == len(cells):
         cmap = image.get_cmap().name
         for text, s in zip(annotations, cells, strict=True):  # same length: checked above
-            text.set_text(cell_label(values[s]))
-            text.set_color(label_color(cmap, float(image.norm(values[s]))))
-    ax.set_title(title)
+            text.set_text(cell_label(values[s]))  # set_text leaves an equal text clean
+            color = label_color(cmap, float(np.asarray(image.norm(values[s]))))
+            if text.get_color() != color:
+                text.set_color(color)
+    if ax.get_title() != title:  # set_title marks the title changed even when it is the same
+        ax.set_title(title)
 
 
 def _canvas_png(canvas) -> bytes:
-    """The canvas's current pixels as PNG bytes (fast compression: frames, not archives)."""
-    from PIL import Image
+    """The canvas's current pixels as PNG bytes (fast: frames, not archives; see ``_png``)."""
+    from lpirl_teach.widgets._png import rgba_png
 
-    buffer = io.BytesIO()
-    Image.fromarray(np.asarray(canvas.buffer_rgba())).save(buffer, format="png", compress_level=1)
-    return buffer.getvalue()
+    return rgba_png(np.asarray(canvas.buffer_rgba()))
 
 
 class Explorer(abc.ABC):
@@ -141,8 +148,12 @@ class Explorer(abc.ABC):
         self._widgets: dict[str, Any] | None = None
         self._syncing = False
         self._layout_pending = False
-        self._background = None
-        #: Axes painted whole on every frame (their ticks change with the data).
+        #: The pixels of the figure without its data (see :meth:`png`), per layout.
+        self._background: np.ndarray | None = None
+        #: Per axes on the canvas: the ids of the artists last painted and the area they cover.
+        self._painted: dict[Any, tuple[list[int], tuple[slice, slice]]] = {}
+        self._last_png: bytes | None = None
+        #: Axes painted whole when they change (their ticks change with the data).
         self._whole_axes: list = []
         self.settings = dict(self.DEFAULTS)
         initial = self._adjust({**self.DEFAULTS, **settings}, settings)
@@ -183,9 +194,12 @@ class Explorer(abc.ABC):
         """The current figure as PNG bytes.
 
         After a full redraw the figure is laid out once (constrained layout), then frozen, and
-        a background without the data (images, texts, arrows, bars, lines, colour bars) is
-        kept; later frames paint only the data over that background. Tick labels, frames and
-        axis labels, which dominate matplotlib's drawing time, are drawn once per layout.
+        a background without the data (images, meshes, texts, arrows, bars, lines, colour bars)
+        is kept. Later frames repaint only the panels whose data changed since the last frame
+        (matplotlib marks a changed artist ``stale``): each such panel's area is restored from
+        the background and its data painted again; the other panels keep their pixels. Tick
+        labels, frames and axis labels, which dominate matplotlib's drawing time, are drawn
+        once per layout.
         """
         canvas = self.figure.canvas
         if not self.BLIT:
@@ -200,15 +214,17 @@ class Explorer(abc.ABC):
                 self.figure.set_layout_engine("none")
                 self._layout_pending = False
             self._capture_background()
-        cast("FigureCanvasAgg", canvas).restore_region(self._background)  # Agg: see __init__
-        for artist in self._dynamic_artists():
-            self.figure.draw_artist(artist)
-        return _canvas_png(canvas)
+        layers = self._dynamic_layers()
+        dirty = self._dirty_axes(layers)
+        if dirty or self._last_png is None:
+            self._paint(layers, dirty)
+            self._last_png = _canvas_png(canvas)
+        return self._last_png
 
     def _capture_background(self) -> None:
         """Draw the figure without its data and keep the pixels as the frames' background."""
         canvas = self.figure.canvas
-        dynamic = self._dynamic_artists()
+        dynamic = [a for _, artists, _ in self._dynamic_layers() for a in artists]
         # A draw re-positions the titles from what is visible; keep the positions of the
         # complete figure for the frames painted later.
         # duck-typed (titles, texts): Any, as no common base class declares set_position
@@ -219,14 +235,17 @@ class Explorer(abc.ABC):
         for artist in dynamic:
             artist.set_visible(False)
         canvas.draw()
-        self._background = cast("FigureCanvasAgg", canvas).copy_from_bbox(self.figure.bbox)
+        self._background = np.asarray(cast("FigureCanvasAgg", canvas).buffer_rgba()).copy()
         for artist in dynamic:
             artist.set_visible(True)
         for artist, position in positions:
             artist.set_position(position)
+        self._painted = {}  # nothing of the data is on the canvas now
+        self._last_png = None
 
-    def _dynamic_artists(self) -> list[Artist]:
-        """The artists painted on every frame, in drawing order (see :meth:`png`)."""
+    def _dynamic_layers(self) -> list[tuple[Any, list[Artist], bool]]:
+        """Per axes, in drawing order: (axes, the artists painted on every frame in their
+        drawing order, whether the axes is painted whole). See :meth:`png`."""
         from matplotlib.collections import Collection
         from matplotlib.image import AxesImage
         from matplotlib.lines import Line2D
@@ -234,7 +253,7 @@ class Explorer(abc.ABC):
         from matplotlib.spines import Spine
         from matplotlib.text import Text
 
-        out: list[Artist] = []
+        layers: list[tuple[Any, list[Artist], bool]] = []
         colorbar_axes = set()
         for ax in self.figure.axes:
             for mappable in [*ax.images, *ax.collections]:
@@ -242,26 +261,93 @@ class Explorer(abc.ABC):
                     colorbar_axes.add(mappable.colorbar.ax)
         for ax in self.figure.axes:
             if ax in colorbar_axes or getattr(ax, "name", "") == "3d" or ax in self._whole_axes:
-                out.append(ax)  # colour bars' ticks follow the data; 3-D axes move with it
+                layers.append((ax, [ax], True))  # colour bars' ticks follow the data; 3-D too
                 continue
             # Legends are not repainted: their entries name no value that changes (and a
             # legend with mathtext costs ~20 ms a frame), so they stay in the background.
             kinds = (AxesImage, Text, Collection, Patch, Line2D)
-            children = [c for c in ax.get_children()
-                        if isinstance(c, kinds) and c is not ax.patch and not isinstance(c, Spine)]
-            # Grid lines are painted again above a new heat map, as in a full draw. The frame
-            # (and so the ticks) is fixed between layouts: the ticks of the last full draw.
+            children: list[Artist] = [
+                c for c in ax.get_children()
+                if isinstance(c, kinds) and c is not ax.patch and not isinstance(c, Spine)
+            ]
+            # The frame is painted again above a heat map that reaches it, as in a full draw.
+            children += [spine for spine in ax.spines.values() if spine.get_visible()]
+            # Grid lines too, with their axis. The ticks are fixed between layouts: the ticks
+            # of the last full draw.
+            gridlines: set[Artist] = set()
             for axis in (ax.xaxis, ax.yaxis):
                 low, high = sorted(axis.get_view_interval())
                 for locs, get_ticks in ((axis.get_majorticklocs(), axis.get_major_ticks),
                                         (axis.get_minorticklocs(), axis.get_minor_ticks)):
                     # strict: get_ticks(k) returns exactly k ticks
                     for tick, loc in zip(get_ticks(len(locs)), locs, strict=True):
-                        tick.update_position(loc)
+                        if tick.get_loc() != loc:  # moving a tick marks it stale (changed)
+                            tick.update_position(loc)
                         if tick.gridline.get_visible() and low <= loc <= high:
-                            children.append(tick.gridline)
-            out += sorted((c for c in children if c.get_visible()), key=lambda c: c.get_zorder())
-        return out
+                            gridlines.add(tick.gridline)
+            with_axis = gridlines | set(self._axis_artists(ax))
+            children += [a for a in with_axis if a not in children]
+            # The order of a full draw: by z-order, grid lines at their axis' (matplotlib draws
+            # an axis, grid lines and all, as one artist), ties in the order of the children.
+            artists = sorted(
+                (c for c in children if c.get_visible()),
+                key=lambda c: ax.xaxis.get_zorder() if c in with_axis else c.get_zorder(),
+            )
+            layers.append((ax, artists, False))
+        return layers
+
+    def _axis_artists(self, ax) -> list[Artist]:
+        """Parts of ``ax``'s axes (tick marks, say) that the data can cover, to paint again
+        with the data; they are painted where a full draw paints their axis."""
+        return []
+
+    def _dirty_axes(self, layers: list[tuple[Any, list[Artist], bool]]) -> set:
+        """The axes to repaint: changed since the last frame (an artist of theirs ``stale``,
+        added or hidden), and every axes whose area overlaps the area of one of those."""
+        dirty = set()
+        for ax, artists, _ in layers:
+            painted = self._painted.get(ax)
+            if painted is None or painted[0] != [id(a) for a in artists] or any(
+                a.stale for a in artists
+            ):
+                dirty.add(ax)
+        grown = bool(dirty)
+        while grown:  # restoring one area from the background erases what overlaps it
+            grown = False
+            for ax, _, _ in layers:
+                if ax not in dirty and any(
+                    _overlap(self._painted[ax][1], self._painted[d][1])
+                    for d in dirty if d in self._painted
+                ):
+                    dirty.add(ax)
+                    grown = True
+        return dirty
+
+    def _paint(self, layers: list[tuple[Any, list[Artist], bool]], dirty: set) -> None:
+        """Restore the areas of the ``dirty`` axes from the background, paint their artists,
+        and remember each painted axes' artists and the area they cover."""
+        assert self._background is not None  # captured by png() before any paint
+        canvas = cast("FigureCanvasAgg", self.figure.canvas)
+        pixels = np.asarray(canvas.buffer_rgba())
+        if any(ax not in self._painted for ax in dirty):  # a first frame: everything
+            pixels[...] = self._background
+            dirty = {ax for ax, _, _ in layers}
+        else:
+            for ax in dirty:
+                rows, cols = self._painted[ax][1]
+                pixels[rows, cols] = self._background[rows, cols]
+        renderer = canvas.get_renderer()
+        for ax, artists, whole in layers:
+            if ax not in dirty:
+                continue
+            for artist in artists:
+                self.figure.draw_artist(artist)
+            self._painted[ax] = ([id(a) for a in artists],
+                                 _pixel_area(ax, artists, whole, renderer, pixels.shape))
+            # Painted: clean until the explorer changes them. (Measuring their area, like any
+            # layout query, marks some of them stale; that is not a change of the data.)
+            for artist in artists:
+                artist.stale = False
 
     def _redraw(self, result: Any) -> None:
         """Update the figure's artists in place when possible, else draw it afresh."""
@@ -464,3 +550,28 @@ def clear_data(ax) -> None:
             isinstance(child, Patch) and child.get_gid()
         ):
             child.remove()
+
+
+def _pixel_area(ax, artists: list, whole: bool, renderer, shape: tuple) -> tuple[slice, slice]:
+    """The rows and columns of the canvas that ``artists`` of ``ax`` cover: the axes' box,
+    widened by what is drawn outside it (titles, unclipped texts, a whole axes' tick labels),
+    plus 2 pixels of antialiasing."""
+    from matplotlib.transforms import Bbox
+
+    boxes = [ax.get_tightbbox(renderer) if whole else ax.bbox]
+    # an artist clipped (to the axes' box or patch, as matplotlib clips what it adds to an
+    # axes) stays inside the axes' box; the rest (titles, most texts) is measured
+    boxes += [a.get_window_extent(renderer) for a in artists if not whole and not (
+        a.get_clip_on() and (a.get_clip_box() is not None or a.get_clip_path() is not None))]
+    box = Bbox.union([b for b in boxes if b is not None and b.width >= 0 and b.height >= 0])
+    height, width = shape[:2]
+    top = max(0, int(np.floor(height - box.y1)) - 2)  # display y runs up, rows run down
+    bottom = min(height, int(np.ceil(height - box.y0)) + 2)
+    left = max(0, int(np.floor(box.x0)) - 2)
+    right = min(width, int(np.ceil(box.x1)) + 2)
+    return slice(top, bottom), slice(left, right)
+
+
+def _overlap(a: tuple[slice, slice], b: tuple[slice, slice]) -> bool:
+    """Whether two (rows, columns) areas of the canvas share a pixel."""
+    return all(p.start < q.stop and q.start < p.stop for p, q in zip(a, b, strict=True))

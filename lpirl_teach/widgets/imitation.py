@@ -129,21 +129,10 @@ class ImitationExplorer(Explorer):
             self._capture_background()
         return super().png()
 
-    def _dynamic_artists(self) -> list:
-        """Everything that touches the bars, in the order of a full draw: the bars start on the
-        left spine and its tick marks (drawn over them), grid lines sit between the bars and
-        the optimum lines."""
-        ax = self.figure.axes[0]
+    def _axis_artists(self, ax) -> list:
+        """The bars start on the left spine: its tick marks are drawn over them."""
         ticks = ax.xaxis.get_major_ticks() + ax.yaxis.get_major_ticks()
-        gridlines = {t.gridline for t in ticks}
-        marks = [line for t in ticks for line in (t.tick1line, t.tick2line) if line.get_visible()]
-        artists = (super()._dynamic_artists() + marks
-                   + [spine for spine in ax.spines.values() if spine.get_visible()])
-        # A full draw paints grid lines and tick marks with their axis (zorder 1.5), above the bars.
-        on_axis = gridlines | set(marks)
-        return sorted(
-            artists, key=lambda a: ax.xaxis.get_zorder() if a in on_axis else a.get_zorder()
-        )
+        return [line for t in ticks for line in (t.tick1line, t.tick2line) if line.get_visible()]
 
     def _world(self, world):
         """The explorer's own instance of an equal world: its MDP (cached) is built once."""

@@ -385,9 +385,11 @@ class RewardRecoveryExplorer(Explorer):
                         title=titles["margins"], symmetric=True)
         if drawn["sweep"] is not None:
             # Settings changed since the sweep: keep its panel, say that it is out of date.
-            ax_sweep.set_title(r"Recovered reward against $\lambda$" if state.sweep is not None
-                               else "sweep out of date: press 'run λ sweep'",
-                               color="black" if state.sweep is not None else "#b00020")
+            title = (r"Recovered reward against $\lambda$" if state.sweep is not None
+                     else "sweep out of date: press 'run λ sweep'")
+            if ax_sweep.get_title() != title:  # set_title marks even an equal title changed
+                ax_sweep.set_title(title,
+                                   color="black" if state.sweep is not None else "#b00020")
         if self._current_lines:
             lam = state.result.l1_penalty
             for line in self._current_lines:
