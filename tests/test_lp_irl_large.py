@@ -6,7 +6,13 @@ import pytest
 
 from lpirl_teach import GridWorld
 from lpirl_teach.irl.finite import lp_irl
-from lpirl_teach.irl.large import lp_irl_large, penalty, solve_penalised_lp
+from lpirl_teach.irl.large import (
+    PolicyValueSolver,
+    basis_values,
+    lp_irl_large,
+    penalty,
+    solve_penalised_lp,
+)
 from lpirl_teach.planning import optimal_actions, policy_evaluation, policy_iteration
 
 
@@ -136,3 +142,42 @@ def test_mountain_car_fit_is_frozen_and_its_old_import_path_still_works():
     with pytest.raises(TypeError):
         fit.seconds["planning"] = 0.0  # read-only: the result is never mutated
     assert large.mountain_car_irl is mountain_car_irl
+
+
+def test_one_factorisation_gives_the_basis_values_of_any_basis():
+    from lpirl_teach.envs.mountain_car import MountainCar
+    from lpirl_teach.features import RBFBasis
+
+    model = MountainCar().discretise(15, 15)
+    mdp = model.mdp()
+    expert = policy_iteration(mdp).policy
+    solver = PolicyValueSolver.factorise(mdp, expert)
+    for n_basis, width in [(5, None), (12, 0.05), (1, None)]:
+        Phi = RBFBasis.grid_1d(-1.2, 0.5, n_basis, width=width, dims=(0,))(model.points)
+        V = solver.basis_values(Phi)
+        assert np.array_equal(V, basis_values(mdp, expert, Phi))  # the same numbers, reused LU
+        np.testing.assert_allclose(V[:, -1], policy_evaluation(mdp, expert, R=Phi[:, -1]),
+                                   rtol=1e-9, atol=1e-9)
+    with pytest.raises(ValueError, match=r"features must have shape \(225, d\)"):
+        solver.basis_values(np.ones((3, 2)))
+
+
+def test_fit_large_state_reward_runs_the_stages_of_mountain_car_irl():
+    from lpirl_teach.experiments.mountain_car import (
+        fit_large_state_reward,
+        mountain_car_basis,
+        mountain_car_irl,
+        mountain_car_samples,
+        mountain_car_setup,
+    )
+
+    setup = mountain_car_setup("valley", n_grid=20)
+    fit = fit_large_state_reward(setup.model, setup.mdp, setup.expert_policy,
+                                 mountain_car_basis(8), mountain_car_samples(300, seed=4),
+                                 penalty_slope=3.0)
+    reference = mountain_car_irl("valley", n_grid=20, n_basis=8, n_samples=300, seed=4,
+                                 penalty_slope=3.0)
+    assert np.array_equal(fit.theta, reference.theta)
+    assert fit.lp.objective == reference.lp.objective
+    assert np.array_equal(fit.expected_values, reference.expected_values)
+    assert set(fit.seconds) == set(reference.seconds)

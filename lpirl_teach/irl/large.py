@@ -46,6 +46,7 @@ from lpirl_teach.mdp import FiniteMDP, validate_policy
 __all__ = [
     "LargeIRLResult",
     "PenalisedLPSolution",
+    "PolicyValueSolver",
     "basis_values",
     "check_penalty_slope",
     "expected_next_values",
@@ -362,6 +363,68 @@ def lp_irl_large(
 # --- The LP's data: basis values and their expectations at sampled states -----------------
 
 
+@dataclass(frozen=True, eq=False)
+class PolicyValueSolver:
+    """I - gamma P_pi of one policy on one MDP, factorised once (sparse LU): V^pi for any reward.
+
+    Eq. (basis-values) solves one linear system per basis function, all with the matrix
+    I - gamma P_pi. Keeping its factorisation lets another basis on the same model and expert
+    cost only the triangular solves (Lab 3 changes the basis far more often than the expert).
+    Build it with :meth:`PolicyValueSolver.factorise`; :func:`basis_values` is
+    ``PolicyValueSolver.factorise(mdp, policy).basis_values(features)``.
+
+    Attributes
+    ----------
+    n_states : int
+    lu : scipy.sparse.linalg.SuperLU
+        The factorisation of I - gamma P_pi.
+
+    Examples
+    --------
+    >>> from lpirl_teach.mdp import FiniteMDP
+    >>> mdp = FiniteMDP([[[0.0, 1.0], [0.0, 1.0]]], gamma=0.5)      # always go to state 1
+    >>> solver = PolicyValueSolver.factorise(mdp, [0, 0])
+    >>> solver.basis_values(np.eye(2))                         # one-hot features
+    array([[1., 1.],
+           [0., 2.]])
+    >>> solver.basis_values(np.ones((2, 1)))        # reward 1 everywhere: 1 / (1 - gamma)
+    array([[2.],
+           [2.]])
+    """
+
+    n_states: int
+    lu: Any
+
+    @classmethod
+    def factorise(cls, mdp: FiniteMDP, policy: ArrayLike) -> PolicyValueSolver:
+        """Factorise I - gamma P_pi of ``policy`` (array_like of int, shape (S,)) on ``mdp``."""
+        import scipy.sparse.linalg as spla
+
+        policy = mdp.check_policy(policy)
+        P_pi = mdp.policy_transitions(policy)
+        M = sp.identity(mdp.n_states, format="csc") - mdp.gamma * sp.csc_matrix(P_pi)
+        return cls(n_states=mdp.n_states, lu=spla.splu(M))
+
+    def basis_values(self, features: ArrayLike, *, progress: bool = False) -> NDArray[np.float64]:
+        """The columns of (I - gamma P_pi)^{-1} Phi for ``features`` Phi of shape (S, d).
+
+        ``progress`` shows a progress bar over the d columns.
+        """
+        from tqdm import tqdm
+
+        Phi = np.asarray(features, dtype=np.float64)
+        if Phi.ndim != 2 or Phi.shape[0] != self.n_states:
+            raise ValueError(
+                f"features must have shape ({self.n_states}, d) (phi at every state), "
+                f"got {Phi.shape}"
+            )
+        out = np.empty_like(Phi)
+        # one column at a time, as policy_evaluation solves one reward (same numbers)
+        for i in tqdm(range(Phi.shape[1]), desc="basis values V_i^pi", disable=not progress):
+            out[:, i] = self.lu.solve(Phi[:, i])
+        return out
+
+
 def basis_values(
     mdp: FiniteMDP, policy: ArrayLike, features: ArrayLike, *, progress: bool = False
 ) -> NDArray[np.float64]:
@@ -369,8 +432,9 @@ def basis_values(
 
     Eq. (basis-values) of ``book/05_lp_irl_large.md``: V_i^pi is the value of ``policy`` when
     the reward is phi_i, so that V^pi = sum_i theta_i V_i^pi for R = theta . phi
-    (eq. (value-linear)). One sparse LU factorisation of I - gamma P_pi serves all d columns;
-    each column equals ``policy_evaluation(mdp, policy, R=features[:, i])``.
+    (eq. (value-linear)). One sparse LU factorisation of I - gamma P_pi serves all d columns
+    (:class:`PolicyValueSolver`, which keeps it for further bases); each column equals
+    ``policy_evaluation(mdp, policy, R=features[:, i])``.
 
     Parameters
     ----------
@@ -390,22 +454,7 @@ def basis_values(
     array([[1., 1.],
            [0., 2.]])
     """
-    import scipy.sparse.linalg as spla
-    from tqdm import tqdm
-
-    policy = mdp.check_policy(policy)
-    Phi = np.asarray(features, dtype=np.float64)
-    if Phi.ndim != 2 or Phi.shape[0] != mdp.n_states:
-        raise ValueError(
-            f"features must have shape ({mdp.n_states}, d) (phi at every state), got {Phi.shape}"
-        )
-    P_pi = mdp.policy_transitions(policy)
-    M = sp.identity(mdp.n_states, format="csc") - mdp.gamma * sp.csc_matrix(P_pi)
-    lu = spla.splu(M)
-    out = np.empty_like(Phi)
-    for i in tqdm(range(Phi.shape[1]), desc="basis values V_i^pi", disable=not progress):
-        out[:, i] = lu.solve(Phi[:, i])
-    return out
+    return PolicyValueSolver.factorise(mdp, policy).basis_values(features, progress=progress)
 
 
 def expected_next_values(successors: Sequence[Any], values: ArrayLike) -> NDArray[np.float64]:
