@@ -309,6 +309,90 @@ def test_large_state_explorer_follows_the_task_and_rejects_bad_values():
         assert explorer.png() == before
 
 
+#: Lab 3 at a size for tests, and changes of every control that come back to earlier values,
+#: so that each stage's cache is both filled and reused.
+LAB3_SMALL = {"n_samples": 300, "n_grid": 20, "n_basis": 8}
+LAB3_CHANGES = [{"penalty_slope": 3.0}, {"n_basis": 9}, {"width": 0.1}, {"n_samples": 350},
+                {"seed": 2}, {"variant": "valley"}, {"n_grid": 30}, {"n_grid": 20},
+                {"variant": "goal"}, {"n_basis": 8}, {"penalty_slope": 2.0}, {"seed": 0},
+                {"n_samples": 300}, {"width": 0.0}]
+
+
+def _mountain_car_irl_of(settings):
+    from lpirl_teach.experiments.mountain_car import mountain_car_irl
+
+    return mountain_car_irl(settings["variant"], n_samples=settings["n_samples"],
+                            n_grid=settings["n_grid"], n_basis=settings["n_basis"],
+                            width=settings["width"] or None,
+                            penalty_slope=settings["penalty_slope"], seed=settings["seed"])
+
+
+def test_large_state_explorer_through_its_caches_is_mountain_car_irl_exactly():
+    from lpirl_teach.widgets import LargeStateExplorer
+
+    explorer = LargeStateExplorer(**LAB3_SMALL)
+    for change in [{}, *LAB3_CHANGES]:
+        assert explorer.update(**change), explorer.message
+        fit, fresh = explorer.result.fit, _mountain_car_irl_of(explorer.settings)
+        assert np.array_equal(fit.theta, fresh.theta), change
+        assert fit.lp.objective == fresh.lp.objective, change
+        # the LP's data too: a stage reused for settings it was not computed for would differ
+        assert np.array_equal(fit.expected_values, fresh.expected_values), change
+        assert np.array_equal(fit.sample_actions, fresh.sample_actions), change
+        assert np.array_equal(fit.expert_policy, fresh.expert_policy), change
+
+
+def test_large_state_explorer_recomputes_only_the_stages_a_change_depends_on(monkeypatch):
+    from collections import Counter
+
+    from lpirl_teach.experiments import mountain_car as mc
+    from lpirl_teach.widgets import LargeStateExplorer
+
+    calls: Counter = Counter()
+    stages = ("mountain_car_setup", "sample_successors", "evaluate_basis", "sample_expectations",
+              "fit_from_stages")
+
+    def counting(name, stage):
+        def counted(*args, **kwargs):
+            calls[name] += 1
+            return stage(*args, **kwargs)
+        return counted
+
+    for name in stages:
+        monkeypatch.setattr(mc, name, counting(name, getattr(mc, name)))
+    explorer = LargeStateExplorer(**LAB3_SMALL)
+    assert set(calls) == set(stages)
+    lp = {"fit_from_stages"}
+    basis = {"evaluate_basis", "sample_expectations", *lp}
+    samples = {"sample_successors", "sample_expectations", *lp}
+    steps = [({"penalty_slope": 3.0}, lp), ({"n_basis": 9}, basis), ({"width": 0.1}, basis),
+             ({"n_samples": 350}, samples), ({"seed": 2}, samples),
+             # a new task: its expert, and what depends on it (not the samples' successors)
+             ({"variant": "valley"}, {"mountain_car_setup", *basis}),
+             ({"n_grid": 30}, set(stages)),
+             ({"n_grid": 20}, set()), ({"variant": "goal"}, set())]  # back: all reused
+    for change, recomputed in steps:
+        calls.clear()
+        assert explorer.update(**change), explorer.message
+        assert set(calls) == recomputed, change
+        assert all(count == 1 for count in calls.values()), change
+
+
+def test_large_state_explorer_draws_in_place_what_a_fresh_explorer_draws():
+    from lpirl_teach.widgets import LargeStateExplorer
+
+    explorer = LargeStateExplorer(**LAB3_SMALL)
+    explorer.png()
+    axes, background = list(explorer.figure.axes), explorer._background
+    # every control once; the variant toggle and the width change the recovered reward's ticks
+    for change in LAB3_CHANGES[:9]:
+        assert explorer.update(**change), explorer.message
+        png = explorer.png()
+        # in place: the same axes, painted over the same background
+        assert explorer.figure.axes == axes and explorer._background is background, change
+        assert png == LargeStateExplorer(**explorer.settings).png(), change
+
+
 def test_trajectory_explorer_improves_on_the_random_start_and_reruns():
     from lpirl_teach.widgets import TrajectoryExplorer
 

@@ -12,8 +12,9 @@ from __future__ import annotations
 import abc
 import html
 import time
-from collections.abc import Callable, Mapping
-from typing import TYPE_CHECKING, Any, cast
+from collections import OrderedDict
+from collections.abc import Callable, Hashable, Mapping
+from typing import TYPE_CHECKING, Any, Generic, TypeVar, cast
 
 import numpy as np
 
@@ -25,7 +26,46 @@ if TYPE_CHECKING:
     from matplotlib.artist import Artist
     from matplotlib.backends.backend_agg import FigureCanvasAgg
 
-__all__ = ["Explorer", "grid_world_from", "check_int_range", "update_heat_map"]
+__all__ = ["Explorer", "RecentResults", "grid_world_from", "check_int_range", "update_heat_map"]
+
+T = TypeVar("T")
+
+
+class RecentResults(Generic[T]):
+    """The last ``size`` results of one computation, by the settings they were computed from.
+
+    An explorer keeps one per stage of its pipeline: a change then recomputes only the stages
+    that depend on it, and going back to a recent setting recomputes nothing. The least
+    recently used result is dropped first, which bounds the memory (a stage's result may be
+    large).
+
+    Examples
+    --------
+    >>> squares = RecentResults(2)
+    >>> [squares.get(k, lambda: k * k) for k in (2, 3, 2, 4)]
+    [4, 9, 4, 16]
+    >>> squares.keys()          # 3 was used least recently: dropped
+    [2, 4]
+    """
+
+    def __init__(self, size: int) -> None:
+        self.size = size
+        self._results: OrderedDict[Hashable, T] = OrderedDict()
+
+    def get(self, key: Hashable, compute: Callable[[], T]) -> T:
+        """The result for ``key``; ``compute()`` when there is none (an error stores nothing)."""
+        if key in self._results:
+            self._results.move_to_end(key)
+            return self._results[key]
+        result = compute()
+        self._results[key] = result
+        if len(self._results) > self.size:
+            self._results.popitem(last=False)
+        return result
+
+    def keys(self) -> list[Hashable]:
+        """The keys held, least recently used first."""
+        return list(self._results)
 
 
 def grid_world_from(settings: Mapping[str, Any], *, max_n: int):

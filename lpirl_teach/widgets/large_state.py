@@ -2,29 +2,53 @@
 
 Controls: the number and width of the Gaussian basis functions of position, the size of the
 sample S0, the penalty slope of p (eq. (penalty) of ``book/05_lp_irl_large.md``), the task
-variant and the resolution of the model. Each change runs
+variant and the resolution of the model. Each change runs the stages of
 :func:`lpirl_teach.experiments.mountain_car.mountain_car_irl` (Ng & Russell 2000, section 4.2; eq.
-(lp-irl-large)) and draws the recovered reward R(x) = theta . phi(x) over position against the
-true one, with the basis below it.
+(lp-irl-large)) that depend on it, and draws the recovered reward R(x) = theta . phi(x) over
+position against the true one, with the basis below it. The figure is updated in place: its
+frame is drawn once, and only the recovered reward's axis (its ticks follow the data), the
+curves and the titles are painted again.
 """
 
 from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
 
 from lpirl_teach.envs.mountain_car import X_MAX, X_MIN
-from lpirl_teach.widgets._core import Explorer, check_int_range
+from lpirl_teach.experiments.mountain_car import VARIANTS
+from lpirl_teach.widgets._core import Explorer, RecentResults, check_int_range, clear_data
+
+if TYPE_CHECKING:
+    from lpirl_teach.experiments.mountain_car import (
+        BasisOnModel,
+        ExpertOnModel,
+        LargeStateFit,
+        SampledSuccessors,
+        SampleExpectations,
+    )
 
 __all__ = ["LargeStateExplorer", "LargeStateState"]
 
-VARIANTS = ("goal", "valley")
 #: Position range of mountain car.
 X_RANGE = (X_MIN, X_MAX)
+#: The true reward's axis, one for both tasks (goal: -1 to 0; valley: 0 to 1), so that the
+#: task toggle leaves its ticks in place.
+TRUE_REWARD_LIMITS = (-1.1, 1.1)
+#: The basis panel's axis: Gaussians scaled to a peak of 1.
+BASIS_LIMITS = (-0.05, 1.05)
+#: The frame of the figure in figure fractions, fixed (the constrained layout of the default
+#: settings, a little wider on the left): the recovered reward's tick labels change with the
+#: data, and a layout that followed them would move both panels, so that no change could be
+#: drawn in place.
+FRAME = {"left": 0.08, "right": 0.924, "bottom": 0.079, "top": 0.958, "hspace": 0.23}
+#: Results kept per stage of the pipeline (see ``LargeStateExplorer._fit``): going back to one
+#: of the last few values of a control recomputes nothing.
+CACHE_SIZE = 4
 
 
 @dataclass(frozen=True)
@@ -34,11 +58,14 @@ class LargeStateState:
     Attributes
     ----------
     fit : LargeStateFit
-        From :func:`lpirl_teach.experiments.mountain_car.mountain_car_irl`.
+        From :func:`lpirl_teach.experiments.mountain_car.fit_from_stages`, equal to what
+        :func:`~lpirl_teach.experiments.mountain_car.mountain_car_irl` gives.
     x : ndarray, shape (m,)
         Positions where the curves are drawn.
+    features : ndarray, shape (m, d)
+        phi_i(x) (velocity 0: the basis depends on position only).
     recovered : ndarray, shape (m,)
-        R(x) = theta . phi(x) (velocity 0: the basis depends on position only).
+        R(x) = theta . phi(x).
     true : ndarray, shape (m,)
         The task's true reward at x.
     variant : str
@@ -46,6 +73,7 @@ class LargeStateState:
 
     fit: Any
     x: NDArray[np.float64]
+    features: NDArray[np.float64]
     recovered: NDArray[np.float64]
     true: NDArray[np.float64]
     variant: str
@@ -71,6 +99,11 @@ class LargeStateExplorer(Explorer):
     seed : int
         Seeds the sample S0.
 
+    Each stage of the pipeline (:mod:`lpirl_teach.experiments.mountain_car`) is kept for the
+    last few settings it depends on, so a change recomputes only what depends on it: the
+    penalty slope only the LP; the basis its values, their expectations and the LP; the sample
+    its successors, the expectations and the LP; the task or the model the planning too.
+
     Examples
     --------
     >>> explorer = LargeStateExplorer(n_samples=300, n_grid=30, n_basis=10)
@@ -85,11 +118,41 @@ class LargeStateExplorer(Explorer):
     DEFAULTS = {"variant": "goal", "n_basis": 26, "width": 0.0, "n_samples": 1000,
                 "penalty_slope": 2.0, "n_grid": 40, "seed": 0}
     FIGSIZE = (9.0, 6.0)
-    BLIT = False
+
+    def __init__(self, **settings: Any) -> None:
+        # One cache per stage, keyed by the settings the stage depends on.
+        self._setups: RecentResults[ExpertOnModel] = RecentResults(CACHE_SIZE)
+        self._samples: RecentResults[SampledSuccessors] = RecentResults(CACHE_SIZE)
+        self._bases: RecentResults[BasisOnModel] = RecentResults(CACHE_SIZE)
+        self._expectations: RecentResults[SampleExpectations] = RecentResults(CACHE_SIZE)
+        self._fits: RecentResults[LargeStateFit] = RecentResults(CACHE_SIZE)
+        self._drawn: dict[str, Any] | None = None
+        super().__init__(**settings)
+
+    def _fit(self, variant: str, n_grid: int, n_basis: int, width: float | None,
+             n_samples: int, seed: int, penalty_slope: float) -> LargeStateFit:
+        """``mountain_car_irl`` with these settings, through the stage caches."""
+        from lpirl_teach.experiments import mountain_car as mc
+
+        setup = self._setups.get(
+            (variant, n_grid), lambda: mc.mountain_car_setup(variant, n_grid=n_grid))
+        # the samples' successors depend on the model only, not on the task
+        sampled = self._samples.get(
+            (n_grid, n_samples, seed),
+            lambda: mc.sample_successors(setup.model, mc.mountain_car_samples(n_samples, seed)))
+        basis_key = (variant, n_grid, n_basis, width)
+        on_model = self._bases.get(
+            basis_key, lambda: mc.evaluate_basis(setup, mc.mountain_car_basis(n_basis, width)))
+        data_key = (*basis_key, n_samples, seed)
+        expectations = self._expectations.get(
+            data_key, lambda: mc.sample_expectations(setup, on_model, sampled))
+        return self._fits.get(
+            (*data_key, penalty_slope),
+            lambda: mc.fit_from_stages(setup, on_model, sampled, expectations,
+                                       penalty_slope=penalty_slope))
 
     def _compute(self, settings: Mapping[str, Any]) -> LargeStateState:
         from lpirl_teach.envs.mountain_car import goal_reward, valley_reward
-        from lpirl_teach.experiments.mountain_car import mountain_car_irl
         from lpirl_teach.irl.large import check_penalty_slope
         from lpirl_teach.mdp import check_nonnegative
 
@@ -101,24 +164,52 @@ class LargeStateExplorer(Explorer):
         seed = check_int_range("seed", settings["seed"], 0, 2**31 - 1)
         width = check_nonnegative("width", settings["width"])
         slope = check_penalty_slope(settings["penalty_slope"])
-        fit = mountain_car_irl(settings["variant"], n_samples=n_samples, n_grid=n_grid,
-                               n_basis=n_basis, width=None if width == 0.0 else width,
-                               penalty_slope=slope, seed=seed)
+        fit = self._fit(settings["variant"], n_grid, n_basis, None if width == 0.0 else width,
+                        n_samples, seed, slope)
         x = np.linspace(*X_RANGE, 341)
-        states = np.column_stack([x, np.zeros_like(x)])
+        features = np.asarray(fit.basis(np.column_stack([x, np.zeros_like(x)])))
         true = goal_reward(x) if settings["variant"] == "goal" else valley_reward(x)
-        return LargeStateState(fit=fit, x=x, recovered=fit.reward(states), true=true,
-                               variant=settings["variant"])
+        # features @ theta is fit.reward at these states, without evaluating the basis twice
+        return LargeStateState(fit=fit, x=x, features=features, recovered=features @ fit.theta,
+                               true=true, variant=settings["variant"])
 
     def _draw(self, state: LargeStateState) -> None:
         from lpirl_teach.plotting.continuous import plot_basis, plot_reward_curve
 
-        ax_r, ax_b = self.figure.subplots(2, 1, height_ratios=[2, 1], sharex=True)
-        plot_reward_curve(state.x, state.recovered, ax_r, true_reward=state.true,
-                          title=f"Mountain car ({state.variant}): "
-                          "recovered reward against the true one")
-        states = np.column_stack([state.x, np.zeros_like(state.x)])
-        plot_basis(state.x, state.fit.basis(states), ax_b)
+        self.figure.set_layout_engine("none")  # the fixed FRAME, not a constrained layout
+        ax_r, ax_b = self.figure.subplots(2, 1, height_ratios=[2, 1], sharex=True,
+                                          gridspec_kw=FRAME)
+        plot_reward_curve(state.x, state.recovered, ax_r, true_reward=state.true)
+        _set_title(ax_r, state)
+        twin = self.figure.axes[-1]  # the true reward's axis, added by plot_reward_curve
+        twin.set_ylim(*TRUE_REWARD_LIMITS)
+        twin.set_yticks(np.linspace(-1.0, 1.0, 5))
+        plot_basis(state.x, state.features, ax_b)
+        ax_b.set_ylim(*BASIS_LIMITS)
+        # The recovered reward's axis follows the data (its ticks move): painted whole on
+        # every frame, legend and title with it.
+        self._whole_axes = [ax_r]
+        self._drawn = {"axes": (ax_r, twin, ax_b), "recovered": ax_r.get_lines()[0],
+                       "true": twin.get_lines()[0]}
+
+    def _update_artists(self, state: LargeStateState) -> bool:
+        from lpirl_teach.plotting.continuous import plot_basis
+
+        drawn = self._drawn
+        if drawn is None:
+            return False
+        ax_r, twin, ax_b = drawn["axes"]
+        drawn["recovered"].set_ydata(state.recovered)
+        ax_r.relim()
+        ax_r.autoscale_view()  # the limits a fresh plot_reward_curve would give
+        _set_title(ax_r, state)
+        drawn["true"].set_ydata(state.true)
+        # The number of basis functions changes: draw the panel's curves again, in the colours
+        # of a fresh panel.
+        clear_data(ax_b)
+        ax_b.set_prop_cycle(None)
+        plot_basis(state.x, state.features, ax_b)
+        return True
 
     def summary(self) -> str:
         s = self.result
@@ -157,3 +248,10 @@ class LargeStateExplorer(Explorer):
                                         description="model grid", continuous_update=False),
             "seed": widgets.IntText(value=s["seed"], description="seed"),
         }
+
+
+def _set_title(ax, state: LargeStateState) -> None:
+    """The recovered reward's title, at the top of its frame: where matplotlib's automatic
+    placement puts it (no ticks above the frame), without measuring the ticks on every frame
+    (~12 ms of painting the axis whole)."""
+    ax.set_title(f"Mountain car ({state.variant}): recovered reward against the true one", y=1.0)
