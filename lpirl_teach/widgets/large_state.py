@@ -41,11 +41,12 @@ X_RANGE = (X_MIN, X_MAX)
 TRUE_REWARD_LIMITS = (-1.1, 1.1)
 #: The basis panel's axis: Gaussians scaled to a peak of 1.
 BASIS_LIMITS = (-0.05, 1.05)
-#: The frame of the figure in figure fractions, fixed (the constrained layout of the default
-#: settings, a little wider on the left): the recovered reward's tick labels change with the
-#: data, and a layout that followed them would move both panels, so that no change could be
-#: drawn in place.
-FRAME = {"left": 0.08, "right": 0.924, "bottom": 0.079, "top": 0.958, "hspace": 0.23}
+#: The frame of the figure in figure fractions, fixed: the recovered reward's tick labels
+#: change with the data, and a layout that followed them would move both panels, so that no
+#: change could be drawn in place. The constrained layout of the default settings, wider on the
+#: left for the widest labels the axis gets ("-0.25": |R| <= sum_i phi_i, which is at least 1
+#: for narrow Gaussians and at most n_basis <= 100 for wide ones).
+FRAME = {"left": 0.09, "right": 0.924, "bottom": 0.079, "top": 0.958, "hspace": 0.23}
 #: Results kept per stage of the pipeline (see ``LargeStateExplorer._fit``): going back to one
 #: of the last few values of a control recomputes nothing.
 CACHE_SIZE = 4
