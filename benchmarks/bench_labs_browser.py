@@ -101,7 +101,17 @@ def actions_for(session, c: dict, n_changes: int):
         if integer and "seed" in label:
             values = [start + k for k in range(1, n_changes + 1)]
         elif integer:  # a cell or a size: back and forth (a walk would leave the grid)
-            values = [start + (k % 2) for k in range(1, n_changes + 1)]
+
+            def back_and_forth():
+                # from start to a neighbour and back; the neighbour below where the one above
+                # was refused (the last row, the largest size)
+                now = float(lb.text_value(session, c) or 0)
+                target = back_and_forth.neighbour if now == start else start
+                lb.set_text(session, c, str(int(target)))
+
+            back_and_forth.neighbour = start + 1
+            back_and_forth.refused = lambda: setattr(back_and_forth, "neighbour", start - 1)
+            return [back_and_forth] * n_changes
         else:
             values = [start + step / 4 * k for k in range(1, n_changes + 1)]
         return [
@@ -182,6 +192,8 @@ def bench_lab(session, lab: str, n_changes: int, slow_changes: int) -> tuple[flo
                 ms = timed_change(session, c, action)
                 if ms is not None:
                     latencies.append(ms)
+                elif hasattr(action, "refused"):
+                    action.refused()  # try the other neighbour from now on
             if c["label"] == "grid size n" and size is not None:
                 set_grid_size(session, size)  # the n control itself moved the size
             row = (lab, c["explorer"], "-" if size is None else f"{size}x{size}", c["label"],
