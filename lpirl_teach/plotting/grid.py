@@ -20,7 +20,7 @@ import matplotlib.animation as animation
 import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.axes import Axes
-from matplotlib.collections import QuadMesh
+from matplotlib.collections import LineCollection, QuadMesh
 from matplotlib.colors import Normalize
 from matplotlib.figure import Figure, SubFigure
 from matplotlib.gridspec import GridSpecBase
@@ -72,10 +72,14 @@ def _frame_grid(world: GridWorld, ax: Axes) -> None:
     ax.set_xlabel("column")
     ax.set_ylabel("row")
     if n <= 30:
-        ax.set_xticks(np.arange(-0.5, n, 1.0), minor=True)
-        ax.set_yticks(np.arange(-0.5, n, 1.0), minor=True)
-        ax.grid(which="minor", color="0.75", linewidth=0.6)
-        ax.tick_params(which="minor", length=0)
+        # The lines between cells as one collection, not as minor-tick grid lines: a tick is
+        # five artists, and 2 (n + 1) of them cost a live figure 15-60 ms a new layout.
+        # zorder 1.5: where the axis draws its grid lines, above the heat map.
+        borders = np.arange(n + 1) - 0.5
+        lines = [[(b, -0.5), (b, n - 0.5)] for b in borders]
+        lines += [[(-0.5, b), (n - 0.5, b)] for b in borders]
+        ax.add_collection(LineCollection(lines, colors="0.75", linewidths=0.6, zorder=1.5,
+                                         gid="cell borders"), autolim=False)
 
 
 #: The gid of the cells' mesh drawn by :func:`plot_values` and :func:`lambda_sweep_animation`.

@@ -249,7 +249,9 @@ class Explorer(abc.ABC):
                 self._layout_pending = False
             return _canvas_png(canvas)
         if self._background is None:
-            canvas.draw()  # lays the figure out (constrained) with every artist visible
+            # Lays the figure out (constrained) with every artist visible; nothing is rendered
+            # (the background's draw below is the one rasterisation of a new layout).
+            self.figure.draw_without_rendering()
             if self._layout_pending:
                 self.figure.set_layout_engine("none")
                 self._layout_pending = False
@@ -592,23 +594,33 @@ def clear_data(ax) -> None:
             child.remove()
 
 
+#: Pixels added around each painted area: a tick mark's stroke (0.8 pt, 2 px at 2x) and
+#: antialiasing reach 1-3 px past the extents matplotlib reports.
+AREA_MARGIN_PX = 5
+
+
 def _pixel_area(ax, artists: list, whole: bool, renderer, shape: tuple) -> tuple[slice, slice]:
     """The rows and columns of the canvas that ``artists`` of ``ax`` cover: the axes' box,
     widened by what is drawn outside it (titles, unclipped texts, a whole axes' tick labels),
-    plus 2 pixels of antialiasing."""
+    plus a margin for antialiasing and line widths (extents leave out half a stroke)."""
+    from matplotlib.spines import Spine
     from matplotlib.transforms import Bbox
 
     boxes = [ax.get_tightbbox(renderer) if whole else ax.bbox]
-    # an artist clipped (to the axes' box or patch, as matplotlib clips what it adds to an
-    # axes) stays inside the axes' box; the rest (titles, most texts) is measured
-    boxes += [a.get_window_extent(renderer) for a in artists if not whole and not (
-        a.get_clip_on() and (a.get_clip_box() is not None or a.get_clip_path() is not None))]
+    # An artist clipped (to the axes' box or patch, as matplotlib clips what it adds to an
+    # axes) stays inside the axes' box, and the spines lie on it (measuring them measures the
+    # tick labels: 12 ms a frame); the rest (titles, most texts) is measured.
+    boxes += [a.get_window_extent(renderer) for a in artists if not whole
+              and not isinstance(a, Spine) and not (
+                  a.get_clip_on() and (a.get_clip_box() is not None
+                                       or a.get_clip_path() is not None))]
     box = Bbox.union([b for b in boxes if b is not None and b.width >= 0 and b.height >= 0])
     height, width = shape[:2]
-    top = max(0, int(np.floor(height - box.y1)) - 2)  # display y runs up, rows run down
-    bottom = min(height, int(np.ceil(height - box.y0)) + 2)
-    left = max(0, int(np.floor(box.x0)) - 2)
-    right = min(width, int(np.ceil(box.x1)) + 2)
+    margin = AREA_MARGIN_PX
+    top = max(0, int(np.floor(height - box.y1)) - margin)  # display y runs up, rows run down
+    bottom = min(height, int(np.ceil(height - box.y0)) + margin)
+    left = max(0, int(np.floor(box.x0)) - margin)
+    right = min(width, int(np.ceil(box.x1)) + margin)
     return slice(top, bottom), slice(left, right)
 
 

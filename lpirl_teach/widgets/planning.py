@@ -33,10 +33,15 @@ MAX_N = 20
 ANNOTATE_MAX_N = 7
 
 
+#: Unicode subscript digits: V₁₂ in plain text. A title in mathtext ($V_{12}$) is parsed
+#: again for every new k, 20 ms of each frame of the step slider.
+_SUBSCRIPTS = str.maketrans("0123456789", "₀₁₂₃₄₅₆₇₈₉")
+
+
 def _titles(state: PlanningState) -> tuple[str, str]:
+    v_k = "V" + str(state.step).translate(_SUBSCRIPTS)
     last = " = V* (converged)" if state.step == state.n_steps else ""
-    return (f"Value iteration: $V_{{{state.step}}}${last}",
-            f"Greedy policy of $V_{{{state.step}}}$ (grey: tied)")
+    return (f"Value iteration: {v_k}{last}", f"Greedy policy of {v_k} (grey: tied)")
 
 
 @dataclass(frozen=True)
