@@ -6,8 +6,9 @@ control (text box, slider, toggle, dropdown; not the buttons that start long run
 ``--changes`` times, at 5 x 5 and at 10 x 10 for the explorers with a grid size. The latency of a
 change runs from the last input event (the key press or click, timestamped in the page) to the
 ``load`` event of the figure that answers it (the last one, for explorers that draw while they
-run). Prints a table with the median and the 90th percentile per control and the Run All time
-per lab, and the targets of issue 11.
+run), or to the change of the text under it when the figure stays pixel for pixel the same
+(no image is sent then). Prints a table with the median and the 90th percentile per control
+and the Run All time per lab, and the targets of issue 11.
 
     .venv/bin/python benchmarks/bench_labs_browser.py \\
         [--changes 20] [--slow-changes 5] [--labs 02 03]
@@ -54,7 +55,7 @@ def table_row(lab: str, e: int, size: str, label: str, lat: list[float]) -> str:
 
 
 def timed_change(
-    session, c: dict, action, timeout_s: float = 120.0, quiet_ms: float = 250.0
+    session, c: dict, action, timeout_s: float = 60.0, quiet_ms: float = 250.0
 ) -> float | None:
     """Run ``action`` (one change of control ``c``) and return its latency in ms, or None if it
     was refused or drew nothing."""
@@ -67,7 +68,9 @@ def timed_change(
         info = page.evaluate(
             """([i, n0]) => { const L = window.__lpirl.loads;
                  const root = document.querySelector(`[data-lpirl-explorer="${i}"]`);
+                 const T = window.__lpirl.texts;
                  return {n: L.length, last: L.length ? L[L.length - 1].t : 0,
+                         text: T.length ? T[T.length - 1] : 0,
                          now: performance.now(),
                          input: window.__lpirl.input,
                          summary: root.querySelector('.lpirl-summary').innerText,
@@ -85,6 +88,11 @@ def timed_change(
             and (info["summary"] != before["summary"] or quiet >= 3000)
         ):
             return info["last"] - info["input"]
+        # a change whose figure is pixel for pixel the last one sends no image: its answer is
+        # the text under the figure (once no image has come for 1.5 s after it)
+        if (info["n"] == n0 and info["summary"] != before["summary"]
+                and info["text"] > info["input"] and info["now"] - info["text"] >= 1500):
+            return info["text"] - info["input"]
         page.wait_for_timeout(20)
     return None
 

@@ -295,7 +295,7 @@ _STATE = """(i) => {
 #: Timestamps the last input event and the load of each new figure, in the page's clock.
 _INSTRUMENT = """() => {
   if (window.__lpirl) return;
-  window.__lpirl = {input: 0, loads: []};
+  window.__lpirl = {input: 0, loads: [], texts: []};
   for (const type of ['keydown', 'click', 'change', 'pointerdown']) {
     document.addEventListener(type, () => { window.__lpirl.input = performance.now(); }, true);
   }
@@ -304,6 +304,14 @@ _INSTRUMENT = """() => {
       window.__lpirl.loads.push({t: performance.now(), src: e.target.getAttribute('src')});
     }
   }, true);
+  // when the text under a figure changes (a change whose figure is pixel for pixel the same,
+  // e.g. a small noise step on a 10 x 10 grid without numbers, sends no new image)
+  new MutationObserver((records) => {
+    if (records.some(r => r.target.parentElement &&
+                          r.target.parentElement.closest('.lpirl-summary'))) {
+      window.__lpirl.texts.push(performance.now());
+    }
+  }).observe(document.body, {subtree: true, childList: true, characterData: true});
 }"""
 
 
