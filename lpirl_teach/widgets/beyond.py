@@ -19,6 +19,7 @@ import numpy as np
 
 from lpirl_teach.widgets._core import (
     Explorer,
+    RecentResults,
     check_int_range,
     clear_data,
     grid_world_from,
@@ -101,7 +102,7 @@ class BeyondExplorer(Explorer):
     CACHE_SIZE = 256
 
     def __init__(self, **settings: Any) -> None:
-        self._cache: dict = {}
+        self._cache: RecentResults[Any] = RecentResults(self.CACHE_SIZE)
         super().__init__(**settings)
 
     def _adjust(self, candidate: dict[str, Any], changed: Mapping[str, Any]) -> dict[str, Any]:
@@ -110,11 +111,7 @@ class BeyondExplorer(Explorer):
         return _follow_corner(self.settings, candidate, changed)
 
     def _remember(self, key: tuple, compute):
-        if len(self._cache) > self.CACHE_SIZE:
-            self._cache.clear()
-        if key not in self._cache:
-            self._cache[key] = compute()
-        return self._cache[key]
+        return self._cache.get(key, compute)
 
     def _compute(self, settings: Mapping[str, Any]) -> BeyondView:
         from lpirl_teach.experiments.beyond import (

@@ -18,6 +18,7 @@ from numpy.typing import NDArray
 
 from lpirl_teach.widgets._core import (
     Explorer,
+    RecentResults,
     check_int_range,
     clear_data,
     grid_world_from,
@@ -104,7 +105,9 @@ class PlanningExplorer(Explorer):
     FIGSIZE = (9.0, 4.0)
 
     def __init__(self, **settings: Any) -> None:
-        self._vi_cache: dict = {}
+        #: Value iteration's history by world: the step slider replays it, and going back
+        #: to an earlier world recomputes nothing.
+        self._histories: RecentResults[tuple] = RecentResults(8)
         super().__init__(**settings)
 
     def _adjust(self, candidate: dict[str, Any], changed: Mapping[str, Any]) -> dict[str, Any]:
@@ -122,10 +125,8 @@ class PlanningExplorer(Explorer):
 
         world = grid_world_from(settings, max_n=MAX_N)
         key = (world.n, world.noise, world.gamma, world.goal)
-        if key not in self._vi_cache:
-            # Value iteration is run once per world; moving the step slider replays its history.
-            self._vi_cache = {key: value_iteration(world.mdp, tol=1e-6, keep_history=True).history}
-        history = self._vi_cache[key]
+        history = self._histories.get(
+            key, lambda: value_iteration(world.mdp, tol=1e-6, keep_history=True).history)
         step = check_int_range("step", settings["step"], -1, 10**6)
         k = len(history) - 1 if step == -1 else min(step, len(history) - 1)
         V = history[k]

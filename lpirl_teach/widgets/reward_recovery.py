@@ -24,6 +24,7 @@ from numpy.typing import NDArray
 
 from lpirl_teach.widgets._core import (
     Explorer,
+    RecentResults,
     check_int_range,
     grid_world_from,
     layout_key,
@@ -39,8 +40,10 @@ ANNOTATE_MAX_N = 6
 #: The formulations of the "formulation" toggle.
 FORMULATIONS = ("sparse", "dense", "lecture erratum")
 EXPERTS = ("optimal", "edited")
-#: LP answers the explorer keeps (see ``RewardRecoveryExplorer._lp_cache``).
+#: LP answers the explorer keeps (see ``RewardRecoveryExplorer._lp_answers``).
 LP_CACHE_SIZE = 128
+#: Worlds whose optimal policy and collapse point the explorer keeps.
+WORLD_CACHE_SIZE = 16
 #: The sweep and the λ slider run to this multiple of the collapse point (R = 0 from there on).
 PAST_COLLAPSE = 1.25
 
@@ -155,12 +158,13 @@ class RewardRecoveryExplorer(Explorer):
     def __init__(self, *, sweep: bool = True, **settings: Any) -> None:
         #: Sweeps by their settings (world, expert, R_max): "reset expert" finds its sweep again.
         self._sweeps: dict[tuple, LambdaSweep] = {}
-        self._expert_cache: dict = {}
+        #: Optimal policies by world.
+        self._experts: RecentResults[NDArray[np.int_]] = RecentResults(WORLD_CACHE_SIZE)
         #: LP answers by (world, expert, R_max, lambda, formulation): toggling the formulation
         #: or returning to a lambda reuses them (the same solver on the same problem).
-        self._lp_cache: dict = {}
+        self._lp_answers: RecentResults[Any] = RecentResults(LP_CACHE_SIZE)
         #: collapse_penalty by (world, expert, R_max): one LP each.
-        self._collapse_cache: dict = {}
+        self._collapse_points: RecentResults[float] = RecentResults(WORLD_CACHE_SIZE)
         self._progress: Callable[[float], None] | None = None
         super().__init__(**settings)
         if sweep:
@@ -182,9 +186,7 @@ class RewardRecoveryExplorer(Explorer):
         from lpirl_teach.planning import policy_iteration
 
         key = (world.n, world.noise, world.gamma, world.goal)
-        if key not in self._expert_cache:
-            self._expert_cache = {key: policy_iteration(world.mdp).policy}
-        return self._expert_cache[key]
+        return self._experts.get(key, lambda: policy_iteration(world.mdp).policy)
 
     def _expert(self, world, settings: Mapping[str, Any]) -> tuple[NDArray[np.int_], tuple]:
         from lpirl_teach.envs.gridworld import Action
@@ -222,12 +224,7 @@ class RewardRecoveryExplorer(Explorer):
         key = self._sweep_key(world, expert, r_max)
 
         def solve(kind: tuple, compute: Callable[[], Any]):
-            if len(self._lp_cache) > LP_CACHE_SIZE:
-                self._lp_cache.clear()
-            entry = (key, lam, kind)
-            if entry not in self._lp_cache:
-                self._lp_cache[entry] = compute()
-            return self._lp_cache[entry]
+            return self._lp_answers.get((key, lam, kind), compute)
 
         comparison = None
         if settings["formulation"] == "lecture erratum":
@@ -246,14 +243,12 @@ class RewardRecoveryExplorer(Explorer):
                                lambda: lp_irl(world.mdp, expert, l1_penalty=lam, r_max=r_max,
                                               method="dense"))
                 comparison = sparse
-        if key not in self._collapse_cache:
-            if len(self._collapse_cache) > LP_CACHE_SIZE:
-                self._collapse_cache.clear()
-            self._collapse_cache[key] = collapse_penalty(world.mdp, expert, r_max=r_max)
+        collapse = self._collapse_points.get(
+            key, lambda: collapse_penalty(world.mdp, expert, r_max=r_max))
         return RewardState(world=world, expert=expert, edited_cells=edited, result=result,
                            formulation=settings["formulation"], comparison=comparison,
                            sweep=self._sweeps.get(key), sweep_key=key,
-                           collapse=self._collapse_cache[key])
+                           collapse=collapse)
 
     # --- the student's expert -------------------------------------------------------------
     def edit_expert(self, row: int, col: int, action: int) -> bool:
