@@ -589,3 +589,25 @@ def test_an_unchanged_figure_is_not_painted_again(monkeypatch):
     explorer.png()
     true_panel = explorer.figure.axes[0]
     assert painted and all(getattr(a, "axes", a) is not true_panel for a in painted)
+
+
+def test_cell_labels_are_the_numbers_of_the_heat_map_after_every_change():
+    from lpirl_teach.plotting.grid import cell_label, heat_map, label_color
+    from lpirl_teach.widgets._labels import CellLabels
+
+    explorer = RewardRecoveryExplorer(sweep=False)
+    for change in ({}, {"l1_penalty": 2.5}, {"noise": 0.1}, {"goal_col": 1}):
+        assert explorer.update(**change)
+        explorer.png()
+        recovered = explorer.figure.axes[1]
+        (labels,) = [c for c in recovered.collections if isinstance(c, CellLabels)]
+        reward = explorer.result.result.reward
+        assert labels.texts == [cell_label(r) for r in reward]
+        # one outline per cell, centred on the cell's label position, none written as Text
+        assert len(labels.get_paths()) == reward.size
+        assert [t.get_text() for t in recovered.texts] == ["G"]
+        # white on dark cells, black on light ones, as plot_values writes them
+        mesh = heat_map(recovered)
+        shades = np.asarray(mesh.norm(reward), dtype=float)
+        assert labels.colors == [label_color(mesh.get_cmap().name, x) for x in shades]
+        assert {"white", "black"} <= set(labels.colors)  # dark and light cells both

@@ -21,6 +21,7 @@ import numpy as np
 # The package's one integer validator (issue 13): the widgets refuse what the package refuses.
 from lpirl_teach.mdp import check_int_range
 from lpirl_teach.plotting.grid import cell_label, heat_map, label_color
+from lpirl_teach.widgets._labels import cell_labels
 
 if TYPE_CHECKING:
     from matplotlib.artist import Artist
@@ -108,20 +109,18 @@ def update_heat_map(ax, world, values, *, title: str, symmetric: bool = False,
     if image.get_clim() != (low, high):
         image.set_clim(low, high)
     cells = [s for s in range(world.n_states) if world.coords(s) not in world.walls]
-    annotations = [t for t in ax.texts if t.get_text() != "G"]
+    labels = cell_labels(ax)  # the numbers as one collection of outlines (see _labels)
     for marker in (t for t in ax.texts if t.get_text() == "G"):
         # plot_values writes "G" above the centre of the goal cell; follow a moved goal
         x, y = marker.get_position()
         r, c = world.goal
         if (x, y) != (c, r + (y - round(y))):
             marker.set_position((c, r + (y - round(y))))
-    if len(annotations) == len(cells):
+    if labels is not None and len(labels.texts) == len(cells):
         cmap = image.get_cmap().name
-        for text, s in zip(annotations, cells, strict=True):  # same length: checked above
-            text.set_text(cell_label(values[s]))  # set_text leaves an equal text clean
-            color = label_color(cmap, float(np.asarray(image.norm(values[s]))))
-            if text.get_color() != color:
-                text.set_color(color)
+        shade = np.asarray(image.norm(values[cells]), dtype=np.float64)
+        labels.show([cell_label(values[s]) for s in cells],
+                    [label_color(cmap, float(x)) for x in shade])
     if ax.get_title() != title:  # set_title marks the title changed even when it is the same
         ax.set_title(title)
 

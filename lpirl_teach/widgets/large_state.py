@@ -181,6 +181,7 @@ class LargeStateExplorer(Explorer):
         ax_r, ax_b = self.figure.subplots(2, 1, height_ratios=[2, 1], sharex=True,
                                           gridspec_kw=FRAME)
         plot_reward_curve(state.x, state.recovered, ax_r, true_reward=state.true)
+        ax_r.set_xlabel("")  # the shared x axis is labelled once, under the basis panel
         _set_title(ax_r, state)
         twin = self.figure.axes[-1]  # the true reward's axis, added by plot_reward_curve
         twin.set_ylim(*TRUE_REWARD_LIMITS)
