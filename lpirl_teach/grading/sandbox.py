@@ -170,6 +170,9 @@ class Sandbox:
             link = Path("/") / name
             if link.is_symlink():     # merged /usr (Debian 12): /lib -> usr/lib
                 args += ["--symlink", os.readlink(link), str(link)]
+        # The writable /tmp first: a read-only root under /tmp (a checkout or a venv in a
+        # temporary directory) is then bound over it, not hidden by it.
+        args += ["--perms", "01777", "--size", str(tmp_mb * 1024 * 1024), "--tmpfs", "/tmp"]
         roots = _readonly_roots()
         for root in roots:
             args += _parents_0755(root, made)
@@ -182,9 +185,7 @@ class Sandbox:
                          else ["--ro-bind", "/dev/null", str(path)])
         args += ["--perms", "0755", "--dir", INPUT_DIR,
                  "--ro-bind", str(input_file), f"{INPUT_DIR}/{input_file.name}",
-                 "--dev", "/dev", "--proc", "/proc",
-                 "--perms", "01777", "--size", str(tmp_mb * 1024 * 1024), "--tmpfs", "/tmp",
-                 "--chdir", "/tmp"]
+                 "--dev", "/dev", "--proc", "/proc", "--chdir", "/tmp"]
         args.append("--")
         if self.setpriv is not None:
             args += [self.setpriv, f"--reuid={NOBODY}", f"--regid={NOBODY}", "--clear-groups",

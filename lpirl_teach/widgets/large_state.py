@@ -83,6 +83,11 @@ class LargeStateState:
 class LargeStateExplorer(Explorer):
     """Mountain-car LP-IRL, live.
 
+    Each stage of the pipeline (:mod:`lpirl_teach.experiments.mountain_car`) is kept for the
+    last few settings it depends on, so a change recomputes only what depends on it: the
+    penalty slope only the LP; the basis its values, their expectations and the LP; the sample
+    its successors, the expectations and the LP; the task or the model the planning too.
+
     Parameters
     ----------
     variant : {"goal", "valley"}
@@ -99,11 +104,6 @@ class LargeStateExplorer(Explorer):
         The model is an n_grid x n_grid discretisation (the paper: 120).
     seed : int
         Seeds the sample S0.
-
-    Each stage of the pipeline (:mod:`lpirl_teach.experiments.mountain_car`) is kept for the
-    last few settings it depends on, so a change recomputes only what depends on it: the
-    penalty slope only the LP; the basis its values, their expectations and the LP; the sample
-    its successors, the expectations and the LP; the task or the model the planning too.
 
     Examples
     --------
