@@ -43,7 +43,7 @@ def _glyph(char: str, prop: FontProperties) -> tuple[Any, Any, float]:
 def _outline(text: str, prop: FontProperties) -> Path:
     """``text``'s glyph outlines in points, centred on (0, 0) (as ha = va = "center"): the
     glyphs side by side by their advances (the digits, point and minus sign of a cell label
-    have no kerning), 20 us where a TextPath of the string takes 500 us."""
+    have no kerning), 25 us where a TextPath of the string takes 500 us."""
     parts, codes, x = [], [], 0.0
     for char in text:
         vertices, glyph_codes, advance = _glyph(char, prop)
