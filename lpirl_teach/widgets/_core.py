@@ -87,8 +87,9 @@ def update_heat_map(ax, world, values, *, title: str, symmetric: bool = False,
     """Put new per-state ``values`` into a heat map drawn by
     :func:`lpirl_teach.plotting.grid.plot_values` on ``ax`` for the same ``world``: the cells'
     colours, their limits (the colour bar follows), the numbers written in the cells (when
-    there are any; see :mod:`lpirl_teach.widgets._labels`) and the title; ``symmetric`` centres the colour limits on 0, ``limits`` fixes
-    them. Cheaper than drawing the panel again (no new ticks, text objects or colour bar).
+    there are any; see :mod:`lpirl_teach.widgets._labels`) and the title; ``symmetric``
+    centres the colour limits on 0, ``limits`` fixes them. Cheaper than drawing the panel
+    again (no new ticks, text objects or colour bar).
 
     A constant field gets the limits (v - 1, v + 1), not a span of 1e-12 that a colour bar
     would label with a "1e-12" scale.
