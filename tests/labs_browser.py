@@ -27,6 +27,7 @@ from urllib.parse import urlparse
 
 ROOT = Path(__file__).resolve().parents[1]
 NOTEBOOKS = sorted((ROOT / "notebooks").glob("*.ipynb"))
+#: Headless Debian Chromium with no background traffic (also the book's rendering tests).
 CHROMIUM_FLAGS = [
     "--headless",
     "--no-sandbox",

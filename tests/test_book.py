@@ -34,6 +34,9 @@ from pathlib import Path
 
 import pytest
 
+sys.path.insert(0, str(Path(__file__).resolve().parent))  # labs_browser.py, shared with benchmarks/
+from labs_browser import CHROMIUM_FLAGS  # noqa: E402  the same headless Chromium as the labs' tests
+
 ROOT = Path(__file__).resolve().parents[1]
 VENV_BIN = Path(sys.executable).parent
 BUILD_TIMEOUT = 900  # the whole book must build in under 10 minutes
@@ -363,13 +366,7 @@ class Chromium:
         args = [
             *offline_prefix,
             exe,
-            "--headless",
-            "--no-sandbox",
-            "--disable-gpu",
-            "--disable-background-networking",
-            "--disable-component-update",
-            "--disable-sync",
-            "--no-first-run",
+            *CHROMIUM_FLAGS,
             "--disable-dev-shm-usage",
             "--hide-scrollbars",
             f"--user-data-dir={profile}",

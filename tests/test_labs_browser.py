@@ -152,6 +152,16 @@ def test_lab_in_jupyterlab(session, lab):
     session.server.shutdown_kernels()
 
 
+def _stop_group(process: subprocess.Popen) -> None:
+    """Stop a server started with ``start_new_session`` and every process of its group
+    (bash, the server, its kernels): SIGTERM, then SIGKILL after 20 s."""
+    os.killpg(process.pid, signal.SIGTERM)
+    try:
+        process.wait(timeout=20)
+    except subprocess.TimeoutExpired:
+        os.killpg(process.pid, signal.SIGKILL)
+
+
 @pytest.fixture(scope="module")
 def app_server(tmp_path_factory):
     """``bash scripts/lab.sh --app`` itself (Voila's own server) on a free port of 127.0.0.1."""
@@ -179,11 +189,7 @@ def app_server(tmp_path_factory):
                 time.sleep(0.5)
         yield base
     finally:
-        os.killpg(process.pid, signal.SIGTERM)
-        try:
-            process.wait(timeout=20)
-        except subprocess.TimeoutExpired:
-            os.killpg(process.pid, signal.SIGKILL)
+        _stop_group(process)
 
 
 @pytest.mark.parametrize("lab", LABS)
@@ -277,8 +283,4 @@ def test_lab_script_starts_the_front_end(mode, tmp_path):
         else:
             assert "voila" in body.lower()
     finally:
-        os.killpg(process.pid, signal.SIGTERM)
-        try:
-            process.wait(timeout=20)
-        except subprocess.TimeoutExpired:
-            os.killpg(process.pid, signal.SIGKILL)
+        _stop_group(process)

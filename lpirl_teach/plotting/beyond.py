@@ -8,11 +8,12 @@ come from :func:`lpirl_teach.plotting.grid.plot_values`.
 
 from __future__ import annotations
 
-import matplotlib.pyplot as plt
+import matplotlib.pyplot as plt  # noqa: F401  (the examples close their figures with it)
 import numpy as np
 from matplotlib.axes import Axes
 
 from lpirl_teach.experiments.beyond import IRL_METHODS, BeyondComparison
+from lpirl_teach.plotting._axes import new_axes
 
 __all__ = ["METRIC_LABELS", "plot_comparison", "plot_gradient_history", "plot_margin_history"]
 
@@ -27,10 +28,8 @@ METRIC_LABELS = {
 _MARKERS = {"LP-IRL": "o", "apprenticeship": "s", "MaxEnt": "^"}
 
 
-def _new_axes(ax: Axes | None, figsize=(6.0, 4.0)) -> Axes:
-    if ax is None:
-        _, ax = plt.subplots(figsize=figsize)
-    return ax
+#: The size of a new figure when no ``ax`` is given.
+FIGSIZE = (6.0, 4.0)
 
 
 def plot_comparison(
@@ -54,7 +53,7 @@ def plot_comparison(
     """
     if metric not in METRIC_LABELS:
         raise ValueError(f"metric must be one of {sorted(METRIC_LABELS)}, got {metric!r}")
-    ax = _new_axes(ax)
+    ax = new_axes(ax, FIGSIZE)
     values = comparison.metric(metric)
     if metric.endswith("return"):
         values = values / comparison.optimal_return
@@ -89,7 +88,7 @@ def plot_margin_history(
     3
     >>> plt.close(ax.figure)
     """
-    ax = _new_axes(ax)
+    ax = new_axes(ax, FIGSIZE)
     t = np.asarray(result.history, dtype=np.float64)
     i = np.arange(1, t.size + 1)
     ax.semilogy(i, np.maximum(t, 1e-16), marker=".", label=f"t_i ({result.method})")
@@ -126,7 +125,7 @@ def plot_gradient_history(result, ax: Axes | None = None, *, title: str | None =
     1
     >>> plt.close(ax.figure)
     """
-    ax = _new_axes(ax)
+    ax = new_axes(ax, FIGSIZE)
     g = np.asarray(result.history, dtype=np.float64)
     ax.semilogy(np.arange(g.size), np.maximum(g, 1e-16), marker=".", label="gradient norm")
     if result.n_newton:

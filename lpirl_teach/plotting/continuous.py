@@ -20,6 +20,7 @@ from numpy.typing import ArrayLike
 from lpirl_teach.envs.continuous_grid import MOVES
 from lpirl_teach.envs.mountain_car import THROTTLE
 from lpirl_teach.mdp import validate_policy
+from lpirl_teach.plotting._axes import new_axes
 
 __all__ = [
     "PAPER_FIGURE5",
@@ -47,17 +48,15 @@ PAPER_FIGURE5: _PaperLevels = {
 }
 
 
-def _new_axes(ax: Axes | None, figsize=(5.6, 3.6)) -> Axes:
-    if ax is not None:
-        return ax
-    return plt.figure(figsize=figsize).add_subplot()
+#: The size of a new figure when no ``ax`` is given.
+FIGSIZE = (5.6, 3.6)
 
 
 def plot_basis(
     x: ArrayLike, features: ArrayLike, ax: Axes | None = None, *, title: str | None = None
 ) -> Axes:
     """The basis functions phi_i(x) of a 1-D basis; ``features`` (n, d) at points ``x`` (n,)."""
-    ax = _new_axes(ax)
+    ax = new_axes(ax, FIGSIZE)
     ax.plot(np.asarray(x), np.asarray(features), lw=1)
     ax.set_xlabel("position x")
     ax.set_ylabel(r"$\phi_i(x)$")
@@ -85,7 +84,7 @@ def plot_reward_curve(
     'position x'
     >>> plt.close("all")
     """
-    ax = _new_axes(ax)
+    ax = new_axes(ax, FIGSIZE)
     ax.plot(np.asarray(x), np.asarray(reward), color="C0", lw=2, label=label)
     ax.set_xlabel(xlabel)
     ax.set_ylabel("recovered reward", color="C0")
@@ -127,7 +126,7 @@ def plot_reward_surface(
     v = np.asarray(values, dtype=np.float64)
     if v.shape != (n * n,):
         raise ValueError(f"values must have shape ({n * n},) (one value per cell), got {v.shape}")
-    ax = _new_axes(ax, figsize=(4.6, 4.0))
+    ax = new_axes(ax, (4.6, 4.0))
     im = ax.imshow(v.reshape(n, n).T, origin="lower", extent=(0, 1, 0, 1), cmap=cmap)
     ax.set_xlabel("x")
     ax.set_ylabel("y")
@@ -148,7 +147,7 @@ def plot_grid_policy(
     ValueError: policy[3] = 4 is not an action: actions are 0..3
     """
     pol = validate_policy(policy, n * n, len(MOVES))
-    ax = _new_axes(ax, figsize=(4.2, 4.0))
+    ax = new_axes(ax, (4.2, 4.0))
     centers = (np.arange(n) + 0.5) / n
     gx, gy = np.meshgrid(centers, centers, indexing="ij")
     d = MOVES[pol].reshape(n, n, 2)
@@ -178,7 +177,7 @@ def plot_car_policy(
     p, v = np.asarray(positions), np.asarray(velocities)
     pol = validate_policy(np.asarray(policy), p.size * v.size, THROTTLE.size)
     pol = pol.reshape(p.size, v.size)
-    ax = _new_axes(ax, figsize=(5.2, 3.8))
+    ax = new_axes(ax, (5.2, 3.8))
     cmap = ListedColormap(["C0", "0.85", "C3"])
     im = ax.imshow(
         pol.T, origin="lower", aspect="auto", cmap=cmap, vmin=-0.5, vmax=2.5,

@@ -29,6 +29,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from lpirl_teach.envs.gridworld import Action, GridWorld
 from lpirl_teach.mdp import validate_policy, validate_reward
+from lpirl_teach.plotting._axes import new_axes
 
 if TYPE_CHECKING:
     from mpl_toolkits.mplot3d import Axes3D
@@ -53,11 +54,8 @@ def _check_world(world: object) -> GridWorld:
     return world
 
 
-def _new_axes(ax: Axes | None, *, projection: str | None = None) -> Axes:
-    if ax is not None:
-        return ax
-    fig = plt.figure(figsize=(4.6, 4.0) if projection is None else (5.2, 4.4))
-    return fig.add_subplot(projection=projection)
+#: The size of a new figure when no ``ax`` is given.
+FIGSIZE = (4.6, 4.0)
 
 
 def _frame_grid(world: GridWorld, ax: Axes) -> None:
@@ -213,7 +211,7 @@ def plot_values(
     """
     world = _check_world(world)
     v = validate_reward(values, world.n_states, "values")
-    ax = _new_axes(ax)
+    ax = new_axes(ax, FIGSIZE)
     mesh = _cell_mesh(world, v, ax, cmap=cmap)
     low, high = (float(v.min()), float(v.max())) if v.size else (0.0, 0.0)
     if symmetric:
@@ -302,7 +300,7 @@ def plot_policy(
                 f"got shape {mask.shape}"
             )
         mask = mask.astype(bool)
-    ax = _new_axes(ax)
+    ax = new_axes(ax, FIGSIZE)
     _frame_grid(world, ax)
     _draw_walls(world, ax)
     _mark_goal(world, ax, filled=True)

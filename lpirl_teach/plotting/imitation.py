@@ -7,7 +7,7 @@ policies and rewards come from :mod:`lpirl_teach.plotting.grid`.
 
 from __future__ import annotations
 
-import matplotlib.pyplot as plt
+import matplotlib.pyplot as plt  # noqa: F401  (the examples close their figures with it)
 import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.patches import Rectangle
@@ -15,6 +15,7 @@ from numpy.typing import ArrayLike
 
 from lpirl_teach.envs.gridworld import GridWorld
 from lpirl_teach.experiments.imitation import DemonstrationSweep, TransferResult
+from lpirl_teach.plotting._axes import new_axes
 
 __all__ = ["mark_unseen", "plot_demonstration_curves", "plot_transfer"]
 
@@ -24,10 +25,8 @@ _METRICS = {
 }
 
 
-def _new_axes(ax: Axes | None, figsize=(6.0, 4.0)) -> Axes:
-    if ax is None:
-        _, ax = plt.subplots(figsize=figsize)
-    return ax
+#: The size of a new figure when no ``ax`` is given.
+FIGSIZE = (6.0, 4.0)
 
 
 def plot_demonstration_curves(
@@ -67,7 +66,7 @@ def plot_demonstration_curves(
         raise ValueError(f"metric must be one of {tuple(_METRICS)}, got {metric!r}")
     field, ylabel = _METRICS[metric]
     data = getattr(sweep, field)
-    ax = _new_axes(ax)
+    ax = new_axes(ax, FIGSIZE)
     n = sweep.n_demonstrations
     markers = "osD^v"
     for i, name in enumerate(sweep.methods):
@@ -118,7 +117,7 @@ def plot_transfer(
     True
     >>> plt.close(ax.figure)
     """
-    ax = _new_axes(ax, figsize=(7.0, 0.45 * len(result.names) + 1.5))
+    ax = new_axes(ax, (7.0, 0.45 * len(result.names) + 1.5))
     y = np.arange(len(result.names))
     h = 0.38
     ax.barh(y - h / 2, result.returns_before, height=h, label="original world", color="tab:blue")
