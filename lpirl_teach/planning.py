@@ -81,15 +81,42 @@ def _reward(mdp: FiniteMDP, R: ArrayLike | None) -> NDArray[np.float64]:
     return mdp.R if R is None else validate_reward(R, mdp.n_states)
 
 
+#: A sparse P_pi with at least DENSE_SOLVE_MIN_ROW_ENTRIES entries a row on average and at
+#: most DENSE_SOLVE_MAX_STATES states is solved dense. Such a matrix (the continuous grid
+#: world's moves reach many cells) fills in under LU, and LAPACK beats SuperLU at every size up
+#: to the paper's 50 x 50 grid: 1.9 against 2.8 ms at 400 states (20 entries a row), 239
+#: against 306 ms at 2500 (92 a row). A banded model (mountain car: 4 entries a row) stays
+#: sparse: 3 ms where a dense solve takes 90 at 1600 states. See benchmarks/bench_planning.py.
+#: The dense matrix costs 8 S^2 bytes (50 MB at 2500 states).
+DENSE_SOLVE_MAX_STATES = 2500
+DENSE_SOLVE_MIN_ROW_ENTRIES = 12
+
+
+def solves_dense(P_pi: PolicyTransitions) -> bool:
+    """Whether policy evaluation solves with this P_pi dense (always for a dense P_pi).
+
+    >>> import scipy.sparse as sp
+    >>> solves_dense(np.eye(3)), solves_dense(sp.identity(3, format="csr"))
+    (True, False)
+    """
+    if not sp.issparse(P_pi):
+        return True
+    n = P_pi.shape[0]
+    return n <= DENSE_SOLVE_MAX_STATES and P_pi.nnz >= DENSE_SOLVE_MIN_ROW_ENTRIES * n
+
+
 def _solve_bellman(
     mdp: FiniteMDP, P_pi: PolicyTransitions, R: NDArray[np.float64]
 ) -> NDArray[np.float64]:
     """Solve (I - gamma P_pi) V = R."""
     S = mdp.n_states
-    if sp.issparse(P_pi):
+    if sp.issparse(P_pi) and not solves_dense(P_pi):
         A = sp.identity(S, format="csc") - mdp.gamma * sp.csc_matrix(P_pi)
         return np.asarray(spla.spsolve(A, R), dtype=np.float64)
-    return np.asarray(np.linalg.solve(np.eye(S) - mdp.gamma * P_pi, R), dtype=np.float64)
+    dense = sp.csr_matrix(P_pi).toarray() if sp.issparse(P_pi) else np.asarray(P_pi)
+    A = -mdp.gamma * dense  # I - gamma P_pi without an S x S identity (50 MB at 2500 states)
+    A.flat[:: S + 1] += 1.0
+    return np.asarray(np.linalg.solve(A, R), dtype=np.float64)
 
 
 def _mixture_transitions(mdp: FiniteMDP, probabilities: NDArray[np.float64]) -> PolicyTransitions:

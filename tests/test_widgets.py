@@ -413,6 +413,7 @@ def test_trajectory_explorer_redraws_the_curves_after_every_iteration():
 
     explorer = TrajectoryExplorer(n_trajectories=100, horizon=15, n_iterations=2, n_grid=10,
                                   basis_side=4)
+    explorer.FRAME_INTERVAL_S = 0.0  # every iteration drawn (see the next test for the pacing)
     _ = explorer.widget  # builds the widgets
     image, bar = explorer._widgets["image"], explorer._widgets["progress"]
     frames = []  # (points on the two curves, progress bar) at every new figure in the widget
@@ -436,6 +437,33 @@ def test_trajectory_explorer_redraws_the_curves_after_every_iteration():
     np.testing.assert_array_equal(explorer.figure.axes[0].get_lines()[0].get_ydata(), d)
     np.testing.assert_array_equal(explorer.figure.axes[1].get_lines()[0].get_ydata(), v)
     # and the figure updated in place is the figure a fresh explorer draws for the same settings
+    assert explorer.png() == TrajectoryExplorer(**explorer.settings).png()
+
+
+def test_trajectory_explorer_paces_its_frames_and_keeps_its_frame():
+    from lpirl_teach.widgets import TrajectoryExplorer
+
+    explorer = TrajectoryExplorer(n_trajectories=100, horizon=15, n_iterations=3, n_grid=10,
+                                  basis_side=4)
+    explorer.FRAME_INTERVAL_S = 3600.0
+    _ = explorer.widget
+    images = []
+    explorer._widgets["image"].observe(lambda c: images.append(c["new"]), names="value")
+    background = explorer._background
+    assert explorer.update(seed=4)
+    # the first iteration, then nothing until the run's end; the bar still counted every one
+    assert explorer.frames == 1 and len(images) == 2
+    assert explorer._widgets["progress"].value == 3
+    # the frame (iterations 1..K+1, the value panel's limits) held: painted in place
+    assert explorer._background is background
+    assert explorer.figure.axes[0].get_xlim() == (0.7, 4.3)
+    d, v = explorer.result.curves()
+    low, high = explorer.figure.axes[1].get_ylim()
+    assert low <= min(0.0, *v) and high >= max(explorer.result.optimal_value, *v)
+    assert images[-1] == TrajectoryExplorer(**explorer.settings).png()
+    # another K: another frame, drawn afresh
+    assert explorer.update(n_iterations=2)
+    assert explorer.figure.axes[0].get_xlim() == (0.7, 3.3)
     assert explorer.png() == TrajectoryExplorer(**explorer.settings).png()
 
 

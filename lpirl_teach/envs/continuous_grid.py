@@ -121,6 +121,33 @@ class ContinuousGridWorld:
         return ContinuousGridModel(self, n)
 
 
+def _row_pairs(
+    px: NDArray[np.float64], py: NDArray[np.float64]
+) -> tuple[NDArray[np.int_], NDArray[np.int_], NDArray[np.int_]]:
+    """Every pair (x cell, y cell) of non-zeros of the same row of ``px`` and ``py``: the
+    support of each row's outer product, without forming it (a row has a few non-zeros of n).
+
+    Returns the row, the x cell and the y cell of each pair, row by row, x cells outer.
+
+    >>> px = np.array([[0.5, 0.5, 0.0], [0.0, 0.0, 1.0]])
+    >>> py = np.array([[1.0, 0.0, 0.0], [0.0, 0.2, 0.8]])
+    >>> [a.tolist() for a in _row_pairs(px, py)]
+    [[0, 0, 1, 1], [0, 1, 2, 2], [0, 0, 1, 2]]
+    """
+    ix_r, ix_c = np.nonzero(px)  # row-major: sorted by row
+    iy_r, iy_c = np.nonzero(py)
+    m = px.shape[0]
+    y_count = np.bincount(iy_r, minlength=m)
+    y_start = np.concatenate([[0], np.cumsum(y_count)[:-1]])
+    # Each x non-zero repeated once per y non-zero of its row ...
+    x_entry = np.repeat(np.arange(ix_r.size), y_count[ix_r])
+    rows = ix_r[x_entry]
+    # ... and paired with those y non-zeros in order: k = 0, 1, ... within each repeat.
+    block_start = np.repeat(np.cumsum(y_count[ix_r]) - y_count[ix_r], y_count[ix_r])
+    y_entry = y_start[rows] + np.arange(rows.size) - block_start
+    return rows, ix_c[x_entry], iy_c[y_entry]
+
+
 @dataclass(frozen=True, eq=False)
 class ContinuousGridModel:
     """The ``n x n`` cell model of a :class:`ContinuousGridWorld`.
@@ -187,20 +214,9 @@ class ContinuousGridModel:
             target = s + self.world.step_size * move
             px = self._axis_probabilities(target[:, 0])
             py = self._axis_probabilities(target[:, 1])
-            rows, cols, data = [], [], []
-            ix_r, ix_c = np.nonzero(px)
-            iy_r, iy_c = np.nonzero(py)
-            # Pair the non-zeros of the two factors state by state (outer products, sparsely).
-            x_by_row = np.split(ix_c, np.searchsorted(ix_r, np.arange(1, m)))
-            y_by_row = np.split(iy_c, np.searchsorted(iy_r, np.arange(1, m)))
-            for r in range(m):
-                xs, ys = x_by_row[r], y_by_row[r]
-                w = np.outer(px[r, xs], py[r, ys])
-                rows.append(np.full(w.size, r))
-                cols.append((xs[:, None] * self.n + ys[None, :]).ravel())
-                data.append(w.ravel())
+            rows, x_cols, y_cols = _row_pairs(px, py)
             M = sp.csr_matrix(
-                (np.concatenate(data), (np.concatenate(rows), np.concatenate(cols))),
+                (px[rows, x_cols] * py[rows, y_cols], (rows, x_cols * self.n + y_cols)),
                 shape=(m, self.n_states),
             )
             # Rows sum to 1 up to rounding; renormalise so FiniteMDP's 1e-8 check always holds.

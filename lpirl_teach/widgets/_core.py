@@ -164,6 +164,9 @@ class Explorer(abc.ABC):
     #: Paint only the data over a cached background (see :meth:`png`); explorers whose every
     #: update redraws the whole figure turn it off.
     BLIT: bool = True
+    #: Paint the legends again on every frame, above the data: for explorers whose data can
+    #: run under a legend, or whose legend moves with the data (``loc="best"``).
+    REPAINT_LEGENDS: bool = False
 
     def __init__(self, **settings: Any) -> None:
         from matplotlib.backends.backend_agg import FigureCanvasAgg
@@ -290,6 +293,7 @@ class Explorer(abc.ABC):
         drawing order, whether the axes is painted whole). See :meth:`png`."""
         from matplotlib.collections import Collection
         from matplotlib.image import AxesImage
+        from matplotlib.legend import Legend
         from matplotlib.lines import Line2D
         from matplotlib.patches import Patch
         from matplotlib.spines import Spine
@@ -305,9 +309,12 @@ class Explorer(abc.ABC):
             if ax in colorbar_axes or getattr(ax, "name", "") == "3d" or ax in self._whole_axes:
                 layers.append((ax, [ax], True))  # colour bars' ticks follow the data; 3-D too
                 continue
-            # Legends are not repainted: their entries name no value that changes (and a
-            # legend with mathtext costs ~20 ms a frame), so they stay in the background.
-            kinds = (AxesImage, Text, Collection, Patch, Line2D)
+            # Legends are not repainted unless asked for (REPAINT_LEGENDS): their entries name
+            # no value that changes (and a legend with mathtext costs ~20 ms a frame), so they
+            # stay in the background.
+            kinds: tuple[type, ...] = (AxesImage, Text, Collection, Patch, Line2D)
+            if self.REPAINT_LEGENDS:
+                kinds += (Legend,)
             children: list[Artist] = [
                 c for c in ax.get_children()
                 if isinstance(c, kinds) and c is not ax.patch and not isinstance(c, Spine)

@@ -5,15 +5,17 @@ iterations, the seed, and the size of the 2-D Gaussian basis. Each run calls
 :func:`lpirl_teach.irl.trajectories.irl_from_trajectories` (Ng & Russell 2000, section 5; eq.
 (lp-irl-trajectories) of ``book/06_irl_trajectories.md``) and draws the two curves of the
 paper's Figure 5: the fraction of states where the fitted reward's optimal policy is wrong,
-and that policy's true value, per iteration. A run takes seconds, so the curves grow while it
+and that policy's true value, per iteration. A run can take seconds, so the curves grow while it
 runs: the algorithm's ``on_iteration`` hook hands over the history after each iteration, the
-two curves are redrawn from it (their artists updated in place) and pushed to the widget, and a
-progress bar counts the iterations. Press "run again" to repeat the run with the same settings
-and a new seed, without restarting the kernel.
+two curves are redrawn from it (their artists updated in place, on a frame fixed for the run:
+the axes span the K iterations from the start, so only the curves are painted again) and pushed
+to the widget, and a progress bar counts the iterations. Press "run again" to repeat the run
+with the same settings and a new seed, without restarting the kernel.
 """
 
 from __future__ import annotations
 
+import time
 from collections.abc import Mapping
 from typing import Any
 
@@ -57,8 +59,14 @@ class TrajectoryExplorer(Explorer):
 
     DEFAULTS = {"n_trajectories": 300, "horizon": 30, "n_iterations": 6, "seed": 0,
                 "basis_side": 8, "n_grid": 20, "penalty_slope": 2.0}
-    FIGSIZE = (10.0, 3.8)
-    BLIT = False
+    FIGSIZE = (10.0, 4.3)
+    #: The iterations the frame's x axis spans: K of the run being drawn.
+    _frame_iterations = 0
+    #: The shortest time between two frames of a run: iterations that come faster (small
+    #: settings take ~30 ms) move the progress bar only, so that the browser never queues
+    #: frames it would show for a few milliseconds.
+    FRAME_INTERVAL_S = 0.1
+    _last_frame_at = 0.0
 
     def _compute(self, settings: Mapping[str, Any]):
         from lpirl_teach.envs.continuous_grid import ContinuousGridWorld
@@ -76,6 +84,7 @@ class TrajectoryExplorer(Explorer):
         basis = RBFBasis.grid_2d((0.0, 0.0), (1.0, 1.0), (side, side))
 
         self._start_progress(k)
+        previous_iterations, self._frame_iterations = self._frame_iterations, k
         try:
             return irl_from_trajectories(ContinuousGridWorld(), basis, n_iterations=k,
                                          n_trajectories=m, horizon=horizon, n_grid=n_grid,
@@ -83,6 +92,7 @@ class TrajectoryExplorer(Explorer):
                                          on_iteration=self._show_iteration)
         except BaseException:
             # The figure showed the unfinished run: back to the last good one.
+            self._frame_iterations = previous_iterations
             if self.result is not None:
                 self._redraw(self.result)
                 self._push_figure()
@@ -97,13 +107,18 @@ class TrajectoryExplorer(Explorer):
             bar.description = f"0 / {n_iterations}"
 
     def _show_iteration(self, so_far) -> None:
-        """``on_iteration`` of the algorithm: redraw the curves of the run so far, move the bar."""
-        self._redraw(so_far)
-        self.frames += 1
+        """``on_iteration`` of the algorithm: move the bar; redraw the curves of the run so far
+        unless a frame was shown less than ``FRAME_INTERVAL_S`` ago (the run's end is always
+        shown, by :meth:`update`)."""
         if self._widgets is not None:
             bar = self._widgets["progress"]
             bar.value = len(so_far.history)
             bar.description = f"{bar.value} / {bar.max}"
+        now = time.perf_counter()
+        if self.frames == 0 or now - self._last_frame_at >= self.FRAME_INTERVAL_S:
+            self._redraw(so_far)
+            self.frames += 1
+            self._last_frame_at = now
             self._push_figure()
 
     def _push_figure(self) -> None:
@@ -111,32 +126,62 @@ class TrajectoryExplorer(Explorer):
             self._widgets["image"].value = self.png()
 
     # --- drawing ------------------------------------------------------------------------
+    def _frame(self, result) -> tuple[tuple[float, float], tuple[float, float]]:
+        """The x limits (points 1 to K + 1 of the run, K its iterations) and the value panel's
+        y limits: the paper's levels, the optimum, 0 and the run's values, with a margin. A
+        pure function of the run, so a figure drawn in place is the figure drawn afresh; in
+        practice it holds for a whole run (true values lie in [0, optimum] when the reward is
+        non-negative), and only the curves are painted again."""
+        from lpirl_teach.plotting.continuous import PAPER_FIGURE5
+
+        k = max(self._frame_iterations, len(result.history))
+        _, value = result.curves()
+        levels = [0.0, result.optimal_value, PAPER_FIGURE5["value_first"],
+                  PAPER_FIGURE5["value_later"], *value]
+        low, high = float(np.min(levels)), float(np.max(levels))
+        margin = 0.05 * (high - low) if high > low else 1.0
+        return (0.7, k + 1.3), (low - margin, high + margin)
+
     def _draw(self, result) -> None:
+        from matplotlib.ticker import MaxNLocator
+
         from lpirl_teach.plotting.continuous import plot_trajectory_curves
 
         axes = self.figure.subplots(1, 2)
         disagreement, value = result.curves()
         plot_trajectory_curves([disagreement], [value], axes, optimal_value=result.optimal_value)
         ax1, ax2 = axes
+        frame = self._frame(result)
+        for ax in axes:
+            ax.set_xlim(frame[0])
+            ax.xaxis.set_major_locator(MaxNLocator(integer=True))  # iterations are counts
+        ax2.set_ylim(frame[1])
+        for ax in axes:
+            # Under the panel, where no curve can run: the legends stay in the background
+            # (painted once a layout; painting them on every frame costs 18 ms each).
+            handles, labels = ax.get_legend_handles_labels()
+            ax.get_legend().remove()
+            ax.legend(handles, labels, fontsize=7, ncol=2, loc="upper center",
+                      bbox_to_anchor=(0.5, -0.15), frameon=False)
         # plot_trajectory_curves draws the run first on each panel, then the paper's marker, then
         # the optimum; keep the artists that change with the data.
         optimum = [line for line in ax2.get_lines() if line.get_label() == "true optimum (ours)"]
-        self._curves = {"axes": (ax1, ax2), "disagreement": ax1.get_lines()[0],
+        self._curves = {"frame": frame, "disagreement": ax1.get_lines()[0],
                         "value": ax2.get_lines()[0], "optimum": optimum[0]}
 
     def _update_artists(self, result) -> bool:
-        """New data into the drawn curves: the same axes, lines, legends and reference levels."""
+        """New data into the drawn curves: the same axes, lines, legends and reference levels.
+        A run that needs another frame (another K, a value outside the limits) is drawn
+        afresh."""
         curves = getattr(self, "_curves", None)
-        if curves is None or curves["disagreement"].figure is not self.figure:
+        if (curves is None or curves["disagreement"].figure is not self.figure
+                or self._frame(result) != curves["frame"]):
             return False
         disagreement, value = result.curves()
         it = np.arange(1, len(disagreement) + 1)
         curves["disagreement"].set_data(it, disagreement)
         curves["value"].set_data(it, value)
         curves["optimum"].set_ydata([result.optimal_value, result.optimal_value])
-        for ax in curves["axes"]:
-            ax.relim()
-            ax.autoscale_view()  # x on both; y on the value panel (the disagreement's is 0..1)
         return True
 
     def summary(self) -> str:
