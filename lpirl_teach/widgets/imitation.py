@@ -145,17 +145,27 @@ class ImitationExplorer(Explorer):
 
         ax = self.figure.subplots()
         plot_transfer(result, ax, title=self._title())
-        self._drawn = {"ax": ax, "names": result.names, "xlim": ax.get_xlim()}
+        # The policies without their lambda (the title gives it): a new lambda moves the bars
+        # of the figure drawn, not its tick labels.
+        names = _policy_names(result.names)
+        ax.set_yticks(ax.get_yticks(), labels=names)
+        frame = _return_frame(result)
+        ax.set_xlim(frame)
+        self._drawn = {"ax": ax, "names": names, "frame": frame}
 
     def _title(self) -> str:
         return (f"{self.settings['n_demonstrations']} demonstrations: "
-                f"noise {self.settings['noise']:g} -> {self.settings['changed_noise']:g}")
+                f"noise {self.settings['noise']:g} -> {self.settings['changed_noise']:g}; "
+                f"LP-IRL's λ = {self.settings['l1_penalty']:g}")
 
     def _update_artists(self, result) -> bool:
         """New bar lengths, optimum lines and title on the drawn axes, when the policies (the
-        tick labels) and the x range (its ticks) are those of the figure; else False."""
+        tick labels) and the x range (:func:`_return_frame`) are those of the figure; else
+        False."""
         drawn = getattr(self, "_drawn", None)
-        if drawn is None or drawn["ax"].figure is not self.figure or drawn["names"] != result.names:
+        if (drawn is None or drawn["ax"].figure is not self.figure
+                or drawn["names"] != _policy_names(result.names)
+                or drawn["frame"] != _return_frame(result)):
             return False
         ax = drawn["ax"]
         before, after = ax.containers[:2]
@@ -166,11 +176,8 @@ class ImitationExplorer(Explorer):
         optima = (result.optimal_return_before, result.optimal_return_after)
         for line, x in zip(lines, optima, strict=False):  # the first two lines of the Axes
             line.set_xdata([x, x])
-        ax.relim()
-        ax.autoscale_view()
-        if ax.get_xlim() != drawn["xlim"]:
-            return False  # other ticks: the figure is drawn afresh
-        ax.set_title(self._title())
+        if ax.get_title() != self._title():
+            ax.set_title(self._title())
         return True
 
     def summary(self) -> str:
@@ -209,3 +216,35 @@ class ImitationExplorer(Explorer):
             "goal_row": widgets.IntText(value=s["goal_row"], description="goal row"),
             "goal_col": widgets.IntText(value=s["goal_col"], description="goal column"),
         }
+
+
+def _policy_names(names: tuple[str, ...]) -> list[str]:
+    """The policies' names without the lambda of the LP-IRL runs (one lambda is shown).
+
+    >>> _policy_names(("BC (table)", "LP-IRL demos, lambda=4"))
+    ['BC (table)', 'LP-IRL demos']
+    """
+    return [name.split(", lambda=")[0] for name in names]
+
+
+def _return_frame(result) -> tuple[float, float]:
+    """The x range of the bars: from 0 (or the lowest return) to the higher optimum, rounded up
+    to its leading digit's unit. No policy's return exceeds its world's optimum, so
+    the range follows the worlds only: a new lambda, seed or set of demonstrations keeps it
+    (and the figure's ticks), and a new noise changes it only when the rounding does.
+
+    >>> class R: returns_before = (1.0, 3.1); returns_after = (0.5,)
+    >>> R.optimal_return_before, R.optimal_return_after = 4.19, 3.5
+    >>> _return_frame(R)
+    (0.0, 5.0)
+    """
+    highest = max(result.optimal_return_before, result.optimal_return_after,
+                  *result.returns_before, *result.returns_after)
+    lowest = min(0.0, *result.returns_before, *result.returns_after)
+    if not highest > 0:
+        return (lowest - 1.0, 1.0) if lowest < 0 else (0.0, 1.0)
+    unit = 10.0 ** np.floor(np.log10(highest))
+    top = round(float(np.ceil(1.02 * highest / unit) * unit), 12)  # room past the optimum
+    if lowest < 0:
+        lowest = float(np.floor(lowest / unit) * unit)
+    return (lowest, top)
