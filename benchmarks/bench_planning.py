@@ -52,24 +52,27 @@ def main() -> None:
     models += [("mountain car", n, lambda n: MountainCar().discretise(n, n).mdp())
                for n in args.sizes]
     for name, n, make in models:
-        mdp = make(n)
-        S = mdp.n_states
-        policy = np.random.default_rng(n).integers(0, mdp.n_actions, S)
-        P_pi = policy_transition_matrix(mdp.P, policy)
-        A = sp.identity(S, format="csc") - mdp.gamma * sp.csc_matrix(P_pi)
-        R = np.asarray(mdp.R, dtype=np.float64)
-        build = best_ms(lambda: policy_transition_matrix(mdp.P, policy), args.repeat)
-        sparse = best_ms(lambda: spla.spsolve(A, R), args.repeat)
-        dense = best_ms(lambda: np.linalg.solve(A.toarray(), R), args.repeat)
-        picked = "dense" if solves_dense(P_pi) else "sparse"
-        chosen = dense if picked == "dense" else sparse
-        start = time.perf_counter()
-        steps = policy_iteration(mdp).n_iter
-        pi_ms = 1e3 * (time.perf_counter() - start)
-        ok = chosen <= 1.1 * min(sparse, dense) or chosen < 1.0
-        print(f"{name:<15} {n:>3} {S:>6} {P_pi.nnz / S:>7.1f} {build:>8.2f} {sparse:>9.1f} {dense:>8.1f}  "
-              f"{picked:<7} {pi_ms:>8.0f} {steps:>8}  {'yes' if ok else 'NO'}", flush=True)
+        print(row(name, n, make(n), args.repeat), flush=True)
 
+
+def row(name: str, n: int, mdp, repeat: int) -> str:
+    """One line of the table for one model."""
+    S = mdp.n_states
+    policy = np.random.default_rng(n).integers(0, mdp.n_actions, S)
+    P_pi = policy_transition_matrix(mdp.P, policy)
+    A = sp.identity(S, format="csc") - mdp.gamma * sp.csc_matrix(P_pi)
+    R = np.asarray(mdp.R, dtype=np.float64)
+    build = best_ms(lambda: policy_transition_matrix(mdp.P, policy), repeat)
+    sparse = best_ms(lambda: spla.spsolve(A, R), repeat)
+    dense = best_ms(lambda: np.linalg.solve(A.toarray(), R), repeat)
+    picked = "dense" if solves_dense(P_pi) else "sparse"
+    chosen = dense if picked == "dense" else sparse
+    start = time.perf_counter()
+    steps = policy_iteration(mdp).n_iter
+    pi_ms = 1e3 * (time.perf_counter() - start)
+    ok = chosen <= 1.1 * min(sparse, dense) or chosen < 1.0
+    return (f"{name:<15} {n:>3} {S:>6} {P_pi.nnz / S:>7.1f} {build:>8.2f} {sparse:>9.1f} "
+            f"{dense:>8.1f}  {picked:<7} {pi_ms:>8.0f} {steps:>8}  {'yes' if ok else 'NO'}")
 
 if __name__ == "__main__":
     main()

@@ -105,7 +105,8 @@ def test_sparse_and_dense_policy_transitions_agree():
     policy = np.arange(world.n_states) % 4
     dense = FiniteMDP(np.stack([m.toarray() for m in mats]), gamma=0.9).policy_transitions(policy)
     sparse = FiniteMDP(mats, gamma=0.9).policy_transitions(policy)
-    np.testing.assert_allclose(sparse.toarray(), dense)
+    assert sp.isspmatrix_csr(sparse) and sparse.shape == dense.shape
+    np.testing.assert_array_equal(sparse.toarray(), dense)  # rows copied, not computed
 
 
 # --- the grid world --------------------------------------------------------------------------

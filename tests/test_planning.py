@@ -74,6 +74,26 @@ def test_sparse_planning_matches_dense():
     )
 
 
+def test_both_solves_of_a_sparse_model_give_the_bellman_fixed_point():
+    """A model that fills in (the continuous grid's moves) is solved dense, a banded one
+    (mountain car) sparse; either way V satisfies V = R + gamma P_pi V."""
+    import scipy.sparse as sp
+
+    from lpirl_teach.envs.continuous_grid import ContinuousGridWorld
+    from lpirl_teach.envs.mountain_car import MountainCar
+    from lpirl_teach.planning import solves_dense
+
+    picked = []
+    for mdp in (ContinuousGridWorld().discretise(20).mdp(), MountainCar().discretise(20, 20).mdp()):
+        policy = np.random.default_rng(0).integers(0, mdp.n_actions, mdp.n_states)
+        P_pi = mdp.policy_transitions(policy)
+        assert sp.issparse(P_pi)
+        picked.append(solves_dense(P_pi))
+        V = policy_evaluation(mdp, policy)
+        np.testing.assert_allclose(V, mdp.R + mdp.gamma * (P_pi @ V), atol=1e-10)
+    assert picked == [True, False]
+
+
 def test_gridworld_ties_are_reported():
     world = GridWorld(n=5)
     mask = optimal_actions(world.mdp)
