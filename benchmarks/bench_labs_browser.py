@@ -25,7 +25,6 @@ import argparse
 import statistics
 import sys
 import tempfile
-import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
@@ -54,47 +53,59 @@ def table_row(lab: str, e: int, size: str, label: str, lat: list[float]) -> str:
             f"{'yes' if ok else 'NO'}")
 
 
+#: Waits in the page for the answer to one change, driven by the page's own events (a figure
+#: loaded, the text or message changed) and a timer: no polling from here. Resolves with the
+#: latency in ms, null when the change was refused or drew nothing, undefined on time-out.
+_ANSWER = """([i, n0, before, quietMs, timeoutMs]) => new Promise((resolve) => {
+  const S = window.__lpirl;
+  const root = document.querySelector(`[data-lpirl-explorer="${i}"]`);
+  const summaryEl = root.querySelector('.lpirl-summary');
+  const messageEl = root.querySelector('.lpirl-message');
+  const start = performance.now();
+  let timer = null;
+  const finish = (value) => { S.listeners.delete(check); clearTimeout(timer); resolve(value); };
+  function check() {
+    const now = performance.now(), L = S.loads, n = L.length;
+    const last = n ? L[n - 1].t : 0;
+    const text = S.texts.length ? S.texts[S.texts.length - 1] : 0;
+    // textContent, not innerText: reading it lays nothing out
+    const summary = summaryEl.textContent, message = messageEl.textContent;
+    if (message && n === n0) return finish(null);
+    // done: a new figure, none for quietMs, and the text under it updated (an explorer that
+    // draws while it runs sets its text at the end), or no more figures for 3 s
+    const quiet = now - last;
+    if (n > n0 && quiet >= quietMs && (summary !== before || quiet >= 3000)) {
+      return finish(last - S.input);
+    }
+    // a change whose figure is pixel for pixel the last one sends no image: its answer is the
+    // text under the figure (once no image has come for 1.5 s after it)
+    if (n === n0 && summary !== before && text > S.input && now - text >= 1500) {
+      return finish(text - S.input);
+    }
+    if (now - start > timeoutMs) return finish(undefined);
+    clearTimeout(timer);
+    timer = setTimeout(check, 100);  // for the quiet periods; events call check() at once
+  }
+  S.listeners.add(check);
+  check();
+})"""
+
+
 def timed_change(
     session, c: dict, action, timeout_s: float = 60.0, quiet_ms: float = 250.0
 ) -> float | None:
     """Run ``action`` (one change of control ``c``) and return its latency in ms, or None if it
-    was refused or drew nothing."""
+    was refused or drew nothing. The wait runs in the page (:data:`_ANSWER`), so that nothing
+    but the explorer works on the page while it answers (polling the page every 20 ms, as this
+    benchmark first did, forced a layout of the page at every poll)."""
     page, e = session.page, c["explorer"]
-    before = lb.explorer_state(session, e)
+    before = page.evaluate(
+        """(i) => document.querySelector(`[data-lpirl-explorer="${i}"] .lpirl-summary`)
+                   .textContent""", e)
     n0 = page.evaluate("() => window.__lpirl.loads.length")
     action()
-    deadline = time.monotonic() + timeout_s
-    while time.monotonic() < deadline:
-        info = page.evaluate(
-            """([i, n0]) => { const L = window.__lpirl.loads;
-                 const root = document.querySelector(`[data-lpirl-explorer="${i}"]`);
-                 const T = window.__lpirl.texts;
-                 return {n: L.length, last: L.length ? L[L.length - 1].t : 0,
-                         text: T.length ? T[T.length - 1] : 0,
-                         now: performance.now(),
-                         input: window.__lpirl.input,
-                         summary: root.querySelector('.lpirl-summary').innerText,
-                         message: root.querySelector('.lpirl-message').innerText}; }""",
-            [e, n0],
-        )
-        if info["message"] and info["n"] == n0:
-            return None
-        # done: a new figure, none for quiet_ms, and the text under it updated (an explorer that
-        # draws while it runs sets its text at the end), or no more figures for 3 s
-        quiet = info["now"] - info["last"]
-        if (
-            info["n"] > n0
-            and quiet >= quiet_ms
-            and (info["summary"] != before["summary"] or quiet >= 3000)
-        ):
-            return info["last"] - info["input"]
-        # a change whose figure is pixel for pixel the last one sends no image: its answer is
-        # the text under the figure (once no image has come for 1.5 s after it)
-        if (info["n"] == n0 and info["summary"] != before["summary"]
-                and info["text"] > info["input"] and info["now"] - info["text"] >= 1500):
-            return info["text"] - info["input"]
-        page.wait_for_timeout(20)
-    return None
+    ms = page.evaluate(_ANSWER, [e, n0, before, quiet_ms, 1e3 * timeout_s])
+    return None if ms is None else float(ms)
 
 
 def actions_for(session, c: dict, n_changes: int):

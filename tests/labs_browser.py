@@ -296,23 +296,31 @@ _STATE = """(i) => {
 #: Timestamps the last input event and the load of each new figure, in the page's clock.
 _INSTRUMENT = """() => {
   if (window.__lpirl) return;
-  window.__lpirl = {input: 0, loads: [], texts: []};
+  // listeners: called on every timestamp below (the benchmark's waits, without polling)
+  window.__lpirl = {input: 0, loads: [], texts: [], listeners: new Set()};
+  const tell = () => { for (const f of [...window.__lpirl.listeners]) f(); };
   for (const type of ['keydown', 'click', 'change', 'pointerdown']) {
     document.addEventListener(type, () => { window.__lpirl.input = performance.now(); }, true);
   }
   document.addEventListener('load', (e) => {
     if (e.target.classList && e.target.classList.contains('lpirl-figure')) {
       window.__lpirl.loads.push({t: performance.now(), src: e.target.getAttribute('src')});
+      tell();
     }
   }, true);
   // when the text under a figure changes (a change whose figure is pixel for pixel the same,
-  // e.g. a small noise step on a 10 x 10 grid without numbers, sends no new image)
-  new MutationObserver((records) => {
+  // e.g. a small noise step on a 10 x 10 grid without numbers, sends no new image), and when a
+  // message appears; only the explorers are observed (JupyterLab's own page changes all the time)
+  const observer = new MutationObserver((records) => {
     if (records.some(r => r.target.parentElement &&
                           r.target.parentElement.closest('.lpirl-summary'))) {
       window.__lpirl.texts.push(performance.now());
     }
-  }).observe(document.body, {subtree: true, childList: true, characterData: true});
+    tell();
+  });
+  for (const root of document.querySelectorAll('.lpirl-explorer')) {
+    observer.observe(root, {subtree: true, childList: true, characterData: true});
+  }
 }"""
 
 

@@ -56,6 +56,27 @@ def test_collapse_penalty_is_the_max_margin_ratio(case):
     assert collapse_penalty(mdp, policy, r_max=0.0) == 0.0
 
 
+def test_collapse_penalty_from_the_interior_point_size_on():
+    """From IPM_MIN_STATES states the LP goes to HiGHS's interior point method: the same
+    optimum as the dual simplex, and still where lp_irl's answer becomes R = 0."""
+    import lpirl_teach.irl.penalty as penalty
+    from lpirl_teach import GridWorld
+
+    world = GridWorld(n=10)
+    assert world.n_states >= penalty.IPM_MIN_STATES
+    policy = policy_iteration(world.mdp).policy
+    lam0 = collapse_penalty(world.mdp, policy)
+    simplex = penalty.IPM_MIN_STATES
+    try:
+        penalty.IPM_MIN_STATES = 10**9
+        assert collapse_penalty(world.mdp, policy) == pytest.approx(lam0, rel=1e-9)
+    finally:
+        penalty.IPM_MIN_STATES = simplex
+    above = lp_irl(world.mdp, policy, l1_penalty=lam0 * (1 + EPS))
+    below = lp_irl(world.mdp, policy, l1_penalty=lam0 * (1 - EPS))
+    assert np.all(above.reward == 0.0) and np.abs(below.reward).sum() > 1e-3
+
+
 def test_collapse_penalty_two_states_by_hand():
     # Stay/switch, gamma = 1/2, expert switches out of 0 and stays in 1: margins R_1 - R_0 in
     # both states, f(R) = 2 (R_1 - R_0) <= 2 ||R||_1 / 2 * 2 = 2 on the unit L1 ball.

@@ -160,16 +160,20 @@ def solve_dense_lp(
     what: str,
     A_eq: NDArray[np.float64] | None = None,
     b_eq: NDArray[np.float64] | None = None,
+    method: str = "highs",
 ) -> DenseLPSolution:
     """Minimise c @ x subject to A_ub x <= b_ub, A_eq x = b_eq and the bounds, with HiGHS.
 
     The finite LPs' one dense solver call (HiGHS, named: the defaults of cvxpy and scipy differ,
     and cvxpy's Clarabel returns 11.99999999 for 12). ``what`` names the problem in the
-    :class:`LPSolveError` raised unless HiGHS reports an optimum.
+    :class:`LPSolveError` raised unless HiGHS reports an optimum. ``method`` is scipy's name
+    of the HiGHS algorithm: "highs" (HiGHS's choice, dual simplex here) or "highs-ipm" (interior
+    point, then a crossover to a vertex: the same optimum as a simplex).
     """
     from scipy.optimize import linprog
 
-    solution = linprog(c, A_ub=A_ub, b_ub=b_ub, A_eq=A_eq, b_eq=b_eq, bounds=bounds, method="highs")
+    solution = linprog(c, A_ub=A_ub, b_ub=b_ub, A_eq=A_eq, b_eq=b_eq, bounds=bounds,
+                       method=method)
     if solution.status != 0:
         raise LPSolveError(f"HiGHS did not solve {what} to optimality: {solution.message}")
     return DenseLPSolution(np.asarray(solution.x, dtype=np.float64), float(solution.fun))

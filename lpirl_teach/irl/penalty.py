@@ -52,6 +52,9 @@ __all__ = ["PenaltyInterval", "collapse_penalty", "recovery_interval"]
 
 #: Slack allowed when checking that a given reward is feasible (|R_s| <= R_max, margins >= 0).
 FEASIBILITY_TOL = 1e-7
+#: From this many states the collapse-penalty LP is solved by HiGHS's interior point method
+#: (see :func:`collapse_penalty`).
+IPM_MIN_STATES = 64
 
 
 @dataclass(frozen=True)
@@ -147,7 +150,12 @@ def collapse_penalty(mdp: FiniteMDP, policy: ArrayLike, *, r_max: float = 1.0) -
     # Columns [R, t, u, tau]; tau is not used here and fixed at 0 (t >= 0: margins >= 0).
     c = np.concatenate([np.zeros(S), -np.ones(S), np.zeros(S), [0.0]])
     bounds = _ratio_lp_bounds(S, with_tau=False)
-    _, minimum = solve_dense_lp(c, A_ub, b_ub, bounds, what="the collapse-penalty LP")
+    # The LP's rows are dense (G = (P_pi - P_a)(I - gamma P_pi)^-1): the dual simplex takes
+    # ~700 iterations from 100 states on, HiGHS's interior point ~12 (70 against 140 ms at
+    # 10 x 10, 300 against 750 at 14 x 14); below that they take the same ~8 ms.
+    method = "highs-ipm" if S >= IPM_MIN_STATES else "highs"
+    _, minimum = solve_dense_lp(c, A_ub, b_ub, bounds, what="the collapse-penalty LP",
+                                method=method)
     return max(-minimum, 0.0) + 0.0
 
 

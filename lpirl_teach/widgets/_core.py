@@ -82,14 +82,39 @@ def grid_world_from(settings: Mapping[str, Any], *, max_n: int):
     return GridWorld(n=n, noise=settings["noise"], gamma=settings["gamma"], goal=goal)
 
 
+def nice_bound(x: float) -> float:
+    """The smallest of 1, 2, 2.5, 5 times a power of ten that is at least ``x`` > 0 (up to a
+    rounding error: 1 + 1e-12 is 1), for colour limits that stay put while the data move.
+
+    >>> [nice_bound(x) for x in (0.7, 1.0, 1.0000000001, 1.82, 2.4, 3.1, 7.03, 12.0)]
+    [1.0, 1.0, 1.0, 2.0, 2.5, 5.0, 10.0, 20.0]
+    """
+    scale = 10.0 ** np.floor(np.log10(x))
+    for step in (1.0, 2.0, 2.5, 5.0, 10.0):
+        if x <= step * scale * (1 + 1e-9):
+            return float(step * scale)
+    return float(10.0 * scale)  # not reached: x < 10 * scale
+
+
+def rounded_limits(low: float, high: float) -> tuple[float, float]:
+    """``(low, high)`` widened to :func:`nice_bound` s: 0 stays 0 and a sign stays.
+
+    >>> rounded_limits(-1.82, 1.82), rounded_limits(0.0, 4.19), rounded_limits(0.0, 0.0)
+    ((-2.0, 2.0), (0.0, 5.0), (0.0, 0.0))
+    """
+    return (-nice_bound(-low) if low < 0 else low, nice_bound(high) if high > 0 else high)
+
+
 def update_heat_map(ax, world, values, *, title: str, symmetric: bool = False,
-                    limits: tuple[float, float] | None = None) -> None:
+                    limits: tuple[float, float] | None = None, rounded: bool = False) -> None:
     """Put new per-state ``values`` into a heat map drawn by
     :func:`lpirl_teach.plotting.grid.plot_values` on ``ax`` for the same ``world``: the cells'
     colours, their limits (the colour bar follows), the numbers written in the cells (when
     there are any; see :mod:`lpirl_teach.widgets._labels`) and the title; ``symmetric``
-    centres the colour limits on 0, ``limits`` fixes them. Cheaper than drawing the panel
-    again (no new ticks, text objects or colour bar).
+    centres the colour limits on 0, ``limits`` fixes them, ``rounded`` widens them to
+    :func:`rounded_limits` (the colour bar, whose ticks cost a repaint of its whole panel,
+    then changes only when the rounded limits do). Cheaper than drawing the panel again (no
+    new ticks, text objects or colour bar).
 
     A constant field gets the limits (v - 1, v + 1), not a span of 1e-12 that a colour bar
     would label with a "1e-12" scale.
@@ -105,6 +130,8 @@ def update_heat_map(ax, world, values, *, title: str, symmetric: bool = False,
     if symmetric:  # a diverging map: 0 in the middle, the sign readable from the colour
         high = max(abs(low), abs(high))
         low = -high
+    if rounded:
+        low, high = rounded_limits(low, high)
     if not high > low:
         low, high = low - 1.0, high + 1.0
     if image.get_clim() != (low, high):

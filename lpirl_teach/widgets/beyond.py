@@ -263,7 +263,8 @@ class BeyondExplorer(Explorer):
                 annotate=annotate,
                 cmap="coolwarm",
             )
-            update_heat_map(ax, view.world, view.rewards[name], title=titles[name], symmetric=True)
+            update_heat_map(ax, view.world, view.rewards[name], title=titles[name], symmetric=True,
+                            rounded=True)
         plot_policy(view.world, view.planned[view.method], axes[1, 1], title=titles["policy"])
         bars_ax = axes[1, 2]
         fractions = [view.returns[m] / view.optimal_return for m in IRL_METHODS]
@@ -285,7 +286,8 @@ class BeyondExplorer(Explorer):
         axes, titles = drawn["axes"], self._titles(view)
         update_heat_map(axes[0, 0], view.world, view.world.reward, title=titles["true"])
         for name, ax in drawn["panels"].items():
-            update_heat_map(ax, view.world, view.rewards[name], title=titles[name], symmetric=True)
+            update_heat_map(ax, view.world, view.rewards[name], title=titles[name], symmetric=True,
+                            rounded=True)
         policy_ax = axes[1, 1]
         clear_data(policy_ax)
         plot_policy(view.world, view.planned[view.method], policy_ax, title=titles["policy"])

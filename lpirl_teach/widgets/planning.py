@@ -23,6 +23,7 @@ from lpirl_teach.widgets._core import (
     clear_data,
     grid_world_from,
     layout_key,
+    rounded_limits,
     update_heat_map,
 )
 
@@ -222,9 +223,11 @@ class PlanningExplorer(Explorer):
 
 
 def _value_limits(state: PlanningState) -> tuple[float, float]:
-    """The colour limits of every V_k: those of V* (the last iterate), and 0."""
+    """The colour limits of every V_k: those of V* (the last iterate), and 0, widened to round
+    numbers (:func:`~lpirl_teach.widgets._core.rounded_limits`): a new noise or discount moves
+    V* a little, and the colour bar, whose ticks cost a repaint of its panel, stays put."""
     final = state.history[-1]
-    low, high = min(0.0, float(final.min())), max(0.0, float(final.max()))
+    low, high = rounded_limits(min(0.0, float(final.min())), max(0.0, float(final.max())))
     return (low, high) if high > low else (low, low + 1.0)
 
 

@@ -243,8 +243,10 @@ class RewardRecoveryExplorer(Explorer):
                                lambda: lp_irl(world.mdp, expert, l1_penalty=lam, r_max=r_max,
                                               method="dense"))
                 comparison = sparse
+        # The collapse point is the same for every R_max > 0 (collapse_penalty's docstring):
+        # a new R_max reuses it.
         collapse = self._collapse_points.get(
-            key, lambda: collapse_penalty(world.mdp, expert, r_max=r_max))
+            (*key[:-1], r_max > 0), lambda: collapse_penalty(world.mdp, expert, r_max=r_max))
         return RewardState(world=world, expert=expert, edited_cells=edited, result=result,
                            formulation=settings["formulation"], comparison=comparison,
                            sweep=self._sweeps.get(key), sweep_key=key,
@@ -336,12 +338,12 @@ class RewardRecoveryExplorer(Explorer):
         update_heat_map(ax_true, state.world, state.world.reward, title=titles["true"],
                         symmetric=True)
         update_heat_map(ax_rec, state.world, state.result.reward, title=titles["recovered"],
-                        symmetric=True)
+                        limits=self._reward_limits())
         plot_values(state.world, _finite(state.result.min_margins), ax_margin,
                     title=titles["margins"], cmap="RdBu", annotate=annotate,
                     colorbar_label="smallest margin")
         update_heat_map(ax_margin, state.world, _finite(state.result.min_margins),
-                        title=titles["margins"], symmetric=True)
+                        title=titles["margins"], symmetric=True, rounded=True)
         self._current_lines = []
         if state.sweep is not None:
             ax_sweep = plot_lambda_sweep(state.sweep.lambdas, state.sweep.rewards, ax_sweep,
@@ -360,6 +362,12 @@ class RewardRecoveryExplorer(Explorer):
         self._drawn: dict[str, Any] | None = {"world": state.world, "sweep": state.sweep,
                        "axes": (ax_true, ax_rec, ax_margin, ax_sweep)}
 
+    def _reward_limits(self) -> tuple[float, float]:
+        """The recovered reward's colour limits: the LP's bounds -R_max..R_max. A larger lambda
+        shows as a fading reward, and the colour bar changes only with R_max."""
+        r_max = float(self.settings["r_max"])
+        return (-r_max, r_max)
+
     def _redraw_full(self) -> None:
         self._drawn = None
         self._redraw(self.result)
@@ -375,9 +383,9 @@ class RewardRecoveryExplorer(Explorer):
         update_heat_map(ax_true, state.world, state.world.reward, title=titles["true"],
                         symmetric=True)
         update_heat_map(ax_rec, state.world, state.result.reward, title=titles["recovered"],
-                        symmetric=True)
+                        limits=self._reward_limits())
         update_heat_map(ax_margin, state.world, _finite(state.result.min_margins),
-                        title=titles["margins"], symmetric=True)
+                        title=titles["margins"], symmetric=True, rounded=True)
         if drawn["sweep"] is not None:
             # Settings changed since the sweep: keep its panel, say that it is out of date.
             title = (r"Recovered reward against $\lambda$" if state.sweep is not None
