@@ -101,8 +101,8 @@ def solves_dense(P_pi: PolicyTransitions) -> bool:
     """
     if not sp.issparse(P_pi):
         return True
-    n = P_pi.shape[0]
-    return n <= DENSE_SOLVE_MAX_STATES and P_pi.nnz >= DENSE_SOLVE_MIN_ROW_ENTRIES * n
+    n, entries = P_pi.shape[0], int(sp.csr_matrix(P_pi).nnz)
+    return bool(n <= DENSE_SOLVE_MAX_STATES and entries >= DENSE_SOLVE_MIN_ROW_ENTRIES * n)
 
 
 def _solve_bellman(
