@@ -578,13 +578,17 @@ def _pixels(png: bytes) -> np.ndarray:
     [
         # the step slider redraws the values and the policy; the goal moves the "G"s too
         ("PlanningExplorer", [{"step": 3}, {"step": 4}, {"noise": 0.2}, {"goal_row": 2},
-                              {"step": 0}]),
-        # lambda leaves the true reward (and usually its colour bar) untouched
+                              {"step": 0}, {"n": 6}, {"n": 5}]),
+        # lambda leaves the true reward (and usually its colour bar) untouched; a new grid size
+        # takes the layout of the last one (and shows the sweep's panel turned off, no frame)
         ("RewardRecoveryExplorer", [{"l1_penalty": 2.0}, {"l1_penalty": 2.5}, {"noise": 0.1},
                                     "sweep", {"goal_col": 2}, "sweep", {"r_max": 2.0}, "sweep",
-                                    {"formulation": "dense"}, {"l1_penalty": 0.5}]),
+                                    {"formulation": "dense"}, {"l1_penalty": 0.5}, {"n": 6},
+                                    {"n": 7}, {"n": 6}]),
         ("BeyondExplorer", [{"l1_penalty": 2.0}, {"seed": 3}, {"method": "LP-IRL"},
-                            {"goal_row": 1}]),
+                            {"goal_row": 1}, {"n": 6}, {"n": 5}]),
+        # the bars in place; a new x range (a new frame) in the layout of the first
+        ("ImitationExplorer", [{"l1_penalty": 2.0}, {"noise": 0.4}, {"seed": 2}, {"n": 6}]),
     ],
 )
 def test_frames_painted_in_part_are_the_pixels_of_a_full_draw(explorer_class, changes):
@@ -604,6 +608,32 @@ def test_frames_painted_in_part_are_the_pixels_of_a_full_draw(explorer_class, ch
         differ = np.any(frame != full, axis=-1)
         assert not differ.any(), (change, int(differ.sum()), np.argwhere(differ)[:3].tolist())
         explorer._background = None  # the canvas was drawn over: the next frame starts afresh
+
+
+def test_a_new_grid_size_takes_the_layout_of_the_last_one(monkeypatch):
+    """Sizes up to 10 share one layout (and 11 and up another): a new size draws its panels in
+    the positions already laid out, without the constrained layout's passes; the first figure
+    of a signature is laid out by two passes, which put every label inside the figure."""
+    explorer = PlanningExplorer(n=5)
+    explorer.png()
+    positions = [ax.get_position().bounds for ax in explorer.figure.axes]
+    passes = []
+    real = explorer.figure.draw_without_rendering
+    monkeypatch.setattr(explorer.figure, "draw_without_rendering",
+                        lambda: (passes.append(1), real()))
+    for n in (6, 9, 5):
+        assert explorer.update(n=n)
+        explorer.png()
+        assert passes == [], n
+        assert [ax.get_position().bounds for ax in explorer.figure.axes] == positions
+    assert explorer.update(n=11)  # two-digit labels: another signature, laid out
+    explorer.png()
+    assert len(passes) == 2
+    renderer = explorer.figure.canvas.get_renderer()
+    width, height = explorer.figure.canvas.get_width_height()
+    for ax in explorer.figure.axes:
+        box = ax.get_tightbbox(renderer)
+        assert box.x0 >= 0 and box.y0 >= 0 and box.x1 <= width and box.y1 <= height
 
 
 def test_an_unchanged_figure_is_not_painted_again(monkeypatch):

@@ -64,6 +64,13 @@ class RecentResults(Generic[T]):
             self._results.popitem(last=False)
         return result
 
+    def find(self, key: Hashable) -> T | None:
+        """The result for ``key`` if there is one (used: kept longer), else None."""
+        if key not in self._results:
+            return None
+        self._results.move_to_end(key)
+        return self._results[key]
+
     def keys(self) -> list[Hashable]:
         """The keys held, least recently used first."""
         return list(self._results)
@@ -218,6 +225,9 @@ class Explorer(abc.ABC):
         self._widgets: dict[str, Any] | None = None
         self._syncing = False
         self._layout_pending = False
+        #: The panels' positions of each layout laid out so far (see :meth:`_layout_signature`).
+        self._layouts: RecentResults[list] = RecentResults(LAYOUTS_KEPT)
+        self._pending_layout: Hashable | None = None
         #: The pixels of the figure without its data (see :meth:`png`), per layout.
         self._background: np.ndarray | None = None
         #: Per axes on the canvas: the ids of the artists last painted and the area they cover.
@@ -273,18 +283,13 @@ class Explorer(abc.ABC):
         """
         canvas = self.figure.canvas
         if not self.BLIT:
-            canvas.draw()
             if self._layout_pending:
-                self.figure.set_layout_engine("none")
-                self._layout_pending = False
+                self._lay_out()
+            canvas.draw()
             return _canvas_png(canvas)
         if self._background is None:
-            # Lays the figure out (constrained) with every artist visible; nothing is rendered
-            # (the background's draw below is the one rasterisation of a new layout).
-            self.figure.draw_without_rendering()
             if self._layout_pending:
-                self.figure.set_layout_engine("none")
-                self._layout_pending = False
+                self._lay_out()
             self._capture_background()
         layers = self._dynamic_layers()
         dirty = self._dirty_axes(layers)
@@ -292,6 +297,44 @@ class Explorer(abc.ABC):
             self._paint(layers, dirty)
             self._last_png = _canvas_png(canvas)
         return self._last_png
+
+    def _lay_out(self) -> None:
+        """Lay a new figure out (constrained layout, with every artist visible; nothing is
+        rendered), then freeze it, and keep the panels' positions for the next figure with the
+        same :meth:`_layout_signature`.
+
+        Two passes: one pass of the constrained layout leaves the panels up to 1% of the
+        figure off their place (its colour bars are placed from the first guess), enough to cut
+        an axis label at the figure's edge."""
+        for _ in range(2):
+            self.figure.draw_without_rendering()
+        self.figure.set_layout_engine("none")
+        self._layout_pending = False
+        if self._pending_layout is not None:
+            self._layouts.get(self._pending_layout, lambda: [
+                ax.get_position(original=True).frozen() for ax in self.figure.axes])
+
+    def _layout_signature(self, result: Any) -> Hashable | None:
+        """What the panels' positions depend on besides the kinds of the panels: a new figure
+        with the signature of one laid out before gets its positions, without the constrained
+        layout's passes (~120-400 ms). None (the default): every new figure is laid out."""
+        return None
+
+    def _reuse_layout(self, result: Any) -> None:
+        """After a fresh ``_draw``: the positions of an earlier figure of the same signature and
+        the same panels, or a layout to do (:meth:`_lay_out`, at the next :meth:`png`)."""
+        signature = self._layout_signature(result)
+        key = None if signature is None else (
+            signature, tuple((type(ax).__name__, hasattr(ax, "_colorbar"))
+                             for ax in self.figure.axes))
+        saved = None if key is None else self._layouts.find(key)
+        if saved is not None:
+            self.figure.set_layout_engine("none")
+            for ax, box in zip(self.figure.axes, saved, strict=True):
+                ax.set_position(box)
+            self._layout_pending, self._pending_layout = False, None
+        else:
+            self._layout_pending, self._pending_layout = True, key
 
     def _capture_background(self) -> None:
         """Draw the figure without its data and keep the pixels as the frames' background."""
@@ -346,12 +389,14 @@ class Explorer(abc.ABC):
                 c for c in ax.get_children()
                 if isinstance(c, kinds) and c is not ax.patch and not isinstance(c, Spine)
             ]
-            # The frame is painted again above a heat map that reaches it, as in a full draw.
-            children += [spine for spine in ax.spines.values() if spine.get_visible()]
+            # The frame is painted again above a heat map that reaches it, as in a full draw
+            # (which draws no frame, axis or grid lines of an axes turned off).
+            if ax.axison:
+                children += [spine for spine in ax.spines.values() if spine.get_visible()]
             # Grid lines too, with their axis. The ticks are fixed between layouts: the ticks
             # of the last full draw.
             gridlines: set[Artist] = set()
-            for axis in (ax.xaxis, ax.yaxis):
+            for axis in (ax.xaxis, ax.yaxis) if ax.axison else ():
                 low, high = sorted(axis.get_view_interval())
                 for locs, get_ticks in ((axis.get_majorticklocs(), axis.get_major_ticks),
                                         (axis.get_minorticklocs(), axis.get_minor_ticks)):
@@ -431,10 +476,10 @@ class Explorer(abc.ABC):
             return
         self.figure.clear()
         self.figure.set_layout_engine("constrained")
-        self._layout_pending = True
         self._background = None
         self._whole_axes = []
         self._draw(result)
+        self._reuse_layout(result)
 
     def static(self):
         """The figure at the current settings as an IPython image: the static twin of the widget."""
@@ -576,6 +621,9 @@ class Explorer(abc.ABC):
         self._widgets["image"].value = self.png()
 
 
+#: Layouts (panels' positions) an explorer keeps, by signature.
+LAYOUTS_KEPT = 8
+
 #: One width for every label and every box, so that the controls line up and no label is cut.
 LABEL_WIDTH = "10em"
 
@@ -603,6 +651,13 @@ def _tidy(widgets, box) -> None:
         elif isinstance(w, (widgets.FloatSlider, widgets.IntSlider)):
             w.style.description_width = LABEL_WIDTH
             w.layout.width = "26em"
+
+
+def grid_layout_signature(world) -> tuple:
+    """The layout signature of a figure of grid panels (:meth:`Explorer._layout_signature`):
+    the digits of the largest row and column label, the only text of the panels whose width
+    follows the grid (sizes up to 10 share one layout, 11 and up another)."""
+    return ("grid", len(str(world.n - 1)))
 
 
 def layout_key(world) -> tuple:

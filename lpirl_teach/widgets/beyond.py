@@ -22,6 +22,7 @@ from lpirl_teach.widgets._core import (
     RecentResults,
     check_int_range,
     clear_data,
+    grid_layout_signature,
     grid_world_from,
     update_heat_map,
 )
@@ -236,6 +237,9 @@ class BeyondExplorer(Explorer):
             "MaxEnt": f"MaxEnt, l2={self.settings['l2']:g} ({data})",
             "policy": f"{view.method}: re-planned policy",
         }
+
+    def _layout_signature(self, view) -> tuple:
+        return grid_layout_signature(view.world)
 
     def _draw(self, view: BeyondView) -> None:
         from lpirl_teach.experiments.beyond import IRL_METHODS

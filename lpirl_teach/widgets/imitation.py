@@ -18,7 +18,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from lpirl_teach.widgets._core import Explorer, _canvas_png, check_int_range, grid_world_from
+from lpirl_teach.widgets._core import Explorer, check_int_range, grid_world_from
 
 if TYPE_CHECKING:
     from lpirl_teach.envs.gridworld import GridWorld
@@ -110,24 +110,10 @@ class ImitationExplorer(Explorer):
                                    horizon=horizon, l1_penalties=(lam,),
                                    comparison=self._comparison, cache=self._transfer_cache)
 
-    def png(self) -> bytes:
-        """The figure as PNG bytes; see :meth:`Explorer.png`.
-
-        A figure drawn afresh (a new lambda relabels the bars, a new x range) is laid out and
-        rendered by one draw, without the second draw that keeps a background: the background
-        is made only when the next frame updates the bars in place, by one draw of the frame
-        alone. Frames painted over it are the pixels of a full draw (a test compares them).
-        """
-        canvas = self.figure.canvas
-        if self._layout_pending:
-            canvas.draw()
-            self.figure.set_layout_engine("none")
-            self._layout_pending = False
-            self._background = None
-            return _canvas_png(canvas)
-        if self._background is None:
-            self._capture_background()
-        return super().png()
+    def _layout_signature(self, result) -> str:
+        """One layout for every result: the same policies (their names without lambda), and x
+        tick labels of one width (see :func:`_return_frame`)."""
+        return "bars"
 
     def _axis_artists(self, ax) -> list:
         """The bars start on the left spine: its tick marks are drawn over them."""

@@ -21,6 +21,7 @@ from lpirl_teach.widgets._core import (
     RecentResults,
     check_int_range,
     clear_data,
+    grid_layout_signature,
     grid_world_from,
     layout_key,
     rounded_limits,
@@ -140,6 +141,9 @@ class PlanningExplorer(Explorer):
             policy=np.argmax(Q, axis=0),
             tied=optimal_actions(world.mdp, V, tol=1e-6),
         )
+
+    def _layout_signature(self, state) -> tuple:
+        return grid_layout_signature(state.world)
 
     def _draw(self, state: PlanningState) -> None:
         from lpirl_teach.plotting.grid import plot_policy, plot_values

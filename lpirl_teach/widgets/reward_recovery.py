@@ -26,6 +26,7 @@ from lpirl_teach.widgets._core import (
     Explorer,
     RecentResults,
     check_int_range,
+    grid_layout_signature,
     grid_world_from,
     layout_key,
     update_heat_map,
@@ -320,6 +321,9 @@ class RewardRecoveryExplorer(Explorer):
             "recovered": f"Recovered R, λ = {lam:g} ({name[state.formulation]})",
             "margins": "Expert's smallest margin (< 0: not optimal)",
         }
+
+    def _layout_signature(self, state) -> tuple:
+        return grid_layout_signature(state.world)
 
     def _draw(self, state: RewardState) -> None:
         from lpirl_teach.plotting.grid import plot_lambda_sweep, plot_values
