@@ -214,7 +214,11 @@ def solve_penalised_lp(
     bounds = [(-1.0, 1.0)] * d + [(None, None)] * G
     start = time.perf_counter()
     # The large-state LP's one solver call (the finite LPs have theirs in irl.margin_lp).
-    res = linprog(c, A_ub=A_ub, b_ub=np.zeros(2 * n_rows), bounds=bounds, method="highs")
+    # Without presolve: this LP has nothing for it to remove (every row has a theta term), and
+    # HiGHS solves it in half the time (mountain car's 4000 x 1026: 35-52 against 73-100 ms;
+    # the same optimum: benchmarks/bench_large_state.py, tests/test_lp_irl_large.py).
+    res = linprog(c, A_ub=A_ub, b_ub=np.zeros(2 * n_rows), bounds=bounds, method="highs",
+                  options={"presolve": False})
     elapsed = time.perf_counter() - start
     if res.status != 0:
         raise LPSolveError(f"HiGHS did not solve the penalised LP: {res.message}")
