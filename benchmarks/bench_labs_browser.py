@@ -15,6 +15,10 @@ and the Run All time per lab, and the targets of issue 11.
 
 Text boxes step by their step (floats by a quarter step, so that most values are new); sliders
 move one key step (right, or left at the end); toggles and dropdowns take the next option.
+Keys come from the keyboard (the box clicked and filled, then Enter; the slider focused, then
+an arrow), and the answer is awaited in the page, on its own events: nothing of the driver's
+(Playwright's actionability checks, polling the page) runs while the explorer answers, as
+nothing does when a person moves the control.
 Explorers whose every change is a run of seconds (mountain car, trajectories) get
 ``--slow-changes`` changes per control, except Lab 3's basis slider, which gets ``--changes``.
 """
@@ -108,6 +112,15 @@ def timed_change(
     return None if ms is None else float(ms)
 
 
+def type_value(session, c: dict, value: str) -> None:
+    """Type ``value`` into a text box and press Enter from the keyboard (see the slider's
+    press in :func:`actions_for`)."""
+    box = lb.control(session, c)
+    box.click()
+    box.fill(value)
+    session.page.keyboard.press("Enter")
+
+
 def actions_for(session, c: dict, n_changes: int):
     """``n_changes`` callables, each one change of control ``c``."""
     loc = lb.control(session, c)
@@ -126,7 +139,7 @@ def actions_for(session, c: dict, n_changes: int):
                 # was refused (the last row, the largest size)
                 now = float(lb.text_value(session, c) or 0)
                 target = back_and_forth.neighbour if now == start else start
-                lb.set_text(session, c, str(int(target)))
+                type_value(session, c, str(int(target)))
 
             back_and_forth.neighbour = start + 1
             back_and_forth.refused = lambda: setattr(back_and_forth, "neighbour", start - 1)
@@ -134,7 +147,7 @@ def actions_for(session, c: dict, n_changes: int):
         else:
             values = [start + step / 4 * k for k in range(1, n_changes + 1)]
         return [
-            (lambda v=v: lb.set_text(session, c, str(int(v)) if integer else f"{v:.6g}"))
+            (lambda v=v: type_value(session, c, str(int(v)) if integer else f"{v:.6g}"))
             for v in values
         ]
     if kind == "slider":
@@ -148,7 +161,10 @@ def actions_for(session, c: dict, n_changes: int):
                     "ArrowLeft" if direction == "ArrowRight" else "ArrowRight"
                 )
             loc.focus()
-            loc.press(direction)
+            # the key from the keyboard, as a person presses it: Locator.press would first run
+            # Playwright's actionability checks, whose page work (frames, queries) ran into
+            # the measured time (10-15 ms of the median on Lab 2's lambda slider)
+            session.page.keyboard.press(direction)
 
         press.direction = "ArrowRight"
         return [press] * n_changes

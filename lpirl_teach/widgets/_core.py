@@ -198,9 +198,6 @@ class Explorer(abc.ABC):
     #: Paint only the data over a cached background (see :meth:`png`); explorers whose every
     #: update redraws the whole figure turn it off.
     BLIT: bool = True
-    #: Paint the legends again on every frame, above the data: for explorers whose data can
-    #: run under a legend, or whose legend moves with the data (``loc="best"``).
-    REPAINT_LEGENDS: bool = False
 
     def __init__(self, **settings: Any) -> None:
         from matplotlib.backends.backend_agg import FigureCanvasAgg
@@ -273,8 +270,9 @@ class Explorer(abc.ABC):
     def png(self) -> bytes:
         """The current figure as PNG bytes.
 
-        After a full redraw the figure is laid out once (constrained layout), then frozen, and
-        a background without the data (images, meshes, texts, arrows, bars, lines, colour bars)
+        After a full redraw the figure takes the panels' positions of an earlier figure with the
+        same layout (:meth:`_layout_signature`) or is laid out (:meth:`_lay_out`), then frozen,
+        and a background without the data (images, meshes, texts, arrows, bars, lines, colour bars)
         is kept. Later frames repaint only the panels whose data changed since the last frame
         (matplotlib marks a changed artist ``stale``): each such panel's area is restored from
         the background and its data painted again; the other panels keep their pixels. Tick
@@ -363,7 +361,6 @@ class Explorer(abc.ABC):
         drawing order, whether the axes is painted whole). See :meth:`png`."""
         from matplotlib.collections import Collection
         from matplotlib.image import AxesImage
-        from matplotlib.legend import Legend
         from matplotlib.lines import Line2D
         from matplotlib.patches import Patch
         from matplotlib.spines import Spine
@@ -379,12 +376,10 @@ class Explorer(abc.ABC):
             if ax in colorbar_axes or getattr(ax, "name", "") == "3d" or ax in self._whole_axes:
                 layers.append((ax, [ax], True))  # colour bars' ticks follow the data; 3-D too
                 continue
-            # Legends are not repainted unless asked for (REPAINT_LEGENDS): their entries name
-            # no value that changes (and a legend with mathtext costs ~20 ms a frame), so they
-            # stay in the background.
-            kinds: tuple[type, ...] = (AxesImage, Text, Collection, Patch, Line2D)
-            if self.REPAINT_LEGENDS:
-                kinds += (Legend,)
+            # Legends are not repainted: their entries name no value that changes (and a
+            # legend with mathtext costs ~20 ms a frame), so they stay in the background.
+            # Explorers keep them where no data runs (outside the panels, or fixed places).
+            kinds = (AxesImage, Text, Collection, Patch, Line2D)
             children: list[Artist] = [
                 c for c in ax.get_children()
                 if isinstance(c, kinds) and c is not ax.patch and not isinstance(c, Spine)
