@@ -60,7 +60,7 @@ def table_row(lab: str, e: int, size: str, label: str, lat: list[float]) -> str:
 #: Waits in the page for the answer to one change, driven by the page's own events (a figure
 #: loaded, the text or message changed) and a timer: no polling from here. Resolves with the
 #: latency in ms, null when the change was refused or drew nothing, undefined on time-out.
-_ANSWER = """([i, n0, before, quietMs, timeoutMs]) => new Promise((resolve) => {
+_ANSWER = """([i, n0, before, messageBefore, quietMs, timeoutMs]) => new Promise((resolve) => {
   const S = window.__lpirl;
   const root = document.querySelector(`[data-lpirl-explorer="${i}"]`);
   const summaryEl = root.querySelector('.lpirl-summary');
@@ -74,7 +74,12 @@ _ANSWER = """([i, n0, before, quietMs, timeoutMs]) => new Promise((resolve) => {
     const text = S.texts.length ? S.texts[S.texts.length - 1] : 0;
     // textContent, not innerText: reading it lays nothing out
     const summary = summaryEl.textContent, message = messageEl.textContent;
-    if (message && n === n0) return finish(null);
+    // refused: a new message and no figure; the message of a refusal just before stays up
+    // until the next good change is drawn (then a figure comes), or the same refusal again
+    // (the same text: the page does not change) once 3 s pass without a figure
+    if (message && n === n0 && (message !== messageBefore || now - S.input > 3000)) {
+      return finish(null);
+    }
     // done: a new figure, none for quietMs, and the text under it updated (an explorer that
     // draws while it runs sets its text at the end), or no more figures for 3 s
     const quiet = now - last;
@@ -103,12 +108,12 @@ def timed_change(
     but the explorer works on the page while it answers (polling the page every 20 ms, as this
     benchmark first did, forced a layout of the page at every poll)."""
     page, e = session.page, c["explorer"]
-    before = page.evaluate(
-        """(i) => document.querySelector(`[data-lpirl-explorer="${i}"] .lpirl-summary`)
-                   .textContent""", e)
+    before, message_before = page.evaluate(
+        """(i) => ['.lpirl-summary', '.lpirl-message'].map((part) => document.querySelector(
+                     `[data-lpirl-explorer="${i}"] ${part}`).textContent)""", e)
     n0 = page.evaluate("() => window.__lpirl.loads.length")
     action()
-    ms = page.evaluate(_ANSWER, [e, n0, before, quiet_ms, 1e3 * timeout_s])
+    ms = page.evaluate(_ANSWER, [e, n0, before, message_before, quiet_ms, 1e3 * timeout_s])
     return None if ms is None else float(ms)
 
 

@@ -142,6 +142,11 @@ class TrajectoryExplorer(Explorer):
         margin = 0.05 * (high - low) if high > low else 1.0
         return (0.7, k + 1.3), (low - margin, high + margin)
 
+    def _layout_signature(self, result) -> str:
+        """One layout for every run: the panels' texts keep their widths (a new K or a new
+        value range moves ticks along the axes, not the axes)."""
+        return "curves"
+
     def _draw(self, result) -> None:
         from matplotlib.ticker import MaxNLocator
 
