@@ -636,6 +636,25 @@ def test_a_new_grid_size_takes_the_layout_of_the_last_one(monkeypatch):
         assert box.x0 >= 0 and box.y0 >= 0 and box.x1 <= width and box.y1 <= height
 
 
+@pytest.mark.parametrize("explorer_class", ["PlanningExplorer", "RewardRecoveryExplorer",
+                                            "ImitationExplorer", "BeyondExplorer",
+                                            "TrajectoryExplorer"])
+def test_every_label_of_a_new_layout_is_inside_the_figure(explorer_class):
+    """One pass of the constrained layout left Lab 6's row labels 8 px past the left edge."""
+    import lpirl_teach.widgets as explorers
+
+    settings = {"n_trajectories": 100, "horizon": 15, "n_iterations": 2, "n_grid": 10,
+                "basis_side": 4} if explorer_class == "TrajectoryExplorer" else {}
+    explorer = getattr(explorers, explorer_class)(**settings)
+    explorer.png()
+    renderer = explorer.figure.canvas.get_renderer()
+    width, height = explorer.figure.canvas.get_width_height()
+    for ax in explorer.figure.axes:
+        box = ax.get_tightbbox(renderer)
+        assert box.x0 >= 0 and box.y0 >= 0 and box.x1 <= width and box.y1 <= height, (
+            ax.get_title(), box)
+
+
 def test_an_unchanged_figure_is_not_painted_again(monkeypatch):
     explorer = RewardRecoveryExplorer()
     first = explorer.png()
