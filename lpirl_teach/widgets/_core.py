@@ -195,9 +195,6 @@ class Explorer(abc.ABC):
     #: Device pixels per CSS pixel of the PNG: 2 is sharp on a high-density screen and, shown
     #: at its CSS size (never stretched), sharp on any other.
     PIXEL_RATIO: int = 2
-    #: Paint only the data over a cached background (see :meth:`png`); explorers whose every
-    #: update redraws the whole figure turn it off.
-    BLIT: bool = True
 
     def __init__(self, **settings: Any) -> None:
         from matplotlib.backends.backend_agg import FigureCanvasAgg
@@ -280,11 +277,6 @@ class Explorer(abc.ABC):
         once per layout.
         """
         canvas = self.figure.canvas
-        if not self.BLIT:
-            if self._layout_pending:
-                self._lay_out()
-            canvas.draw()
-            return _canvas_png(canvas)
         if self._background is None:
             if self._layout_pending:
                 self._lay_out()
