@@ -245,9 +245,10 @@ class RewardRecoveryExplorer(Explorer):
                                               method="dense"))
                 comparison = sparse
         # The collapse point is the same for every R_max > 0 (collapse_penalty's docstring):
-        # a new R_max reuses it.
+        # kept by whether R_max is positive, so a new R_max reuses it.
         collapse = self._collapse_points.get(
-            (*key[:-1], r_max > 0), lambda: collapse_penalty(world.mdp, expert, r_max=r_max))
+            self._sweep_key(world, expert, float(r_max > 0)),
+            lambda: collapse_penalty(world.mdp, expert, r_max=r_max))
         return RewardState(world=world, expert=expert, edited_cells=edited, result=result,
                            formulation=settings["formulation"], comparison=comparison,
                            sweep=self._sweeps.get(key), sweep_key=key,
